@@ -1,0 +1,29 @@
+"""Reference trajectories for the coax SITL: flat outputs (position to snap, yaw).
+
+World frame z-up (x east, y north), SI units; all times are absolute simulation
+times in seconds. Every trajectory has update(t) -> FlatOutput, duration (time
+after which it is stationary, math.inf for Hover) and tracking_start.
+"""
+
+from .flat_output import FlatOutput, Trajectory
+from .helix import Helix
+from .hover import Hover
+from .profiles import PEAK_RATE, ramped_progress, smooth_step
+from .segment import Segment
+from .square import Square
+from .takeoff import Takeoff
+from .waypoint_follower import WaypointFollower
+
+__all__ = [
+    "PEAK_RATE",
+    "FlatOutput",
+    "Helix",
+    "Hover",
+    "Segment",
+    "Square",
+    "Takeoff",
+    "Trajectory",
+    "WaypointFollower",
+    "ramped_progress",
+    "smooth_step",
+]

@@ -1,0 +1,193 @@
+"""Airframe file (TOML): masses, inertias, offsets, coefficients, actuator limits, contact.
+
+``load_airframe(path)`` validates the file and returns a frozen :class:`Airframe`; a missing
+key, an unknown key, a wrong type, a negative mass or a non-positive inertia raises
+:class:`AirframeError` naming the key and the file. Units are SI; frames as in ``frames``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DEFAULT_AIRFRAME = Path(__file__).with_name("airframes") / "paper.toml"
+
+
+class AirframeError(ValueError):
+    """A broken airframe file; the message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class Environment:
+    g: float  # gravitational acceleration, m/s^2
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    mass: float  # kg
+    inertia: tuple[float, float, float]  # principal moments in the body's own frame, kg m^2
+
+
+@dataclass(frozen=True)
+class Geometry:
+    d1: float  # s1 CoM (roll hinge) -> motor-assembly CoM, m
+    d2: float  # pitch hinge -> s1 CoM, m
+    d3: float  # body CoM -> pitch hinge, m
+
+
+@dataclass(frozen=True)
+class Rotor:
+    kf: float  # thrust coefficient per rotor, N s^2
+    kt: float  # reaction-torque coefficient per rotor, N m s^2
+    w_max: float  # rotor speed limit, rad/s
+    tau_up: float  # first-order lag time constant while spinning up, s
+    tau_down: float  # ... while spinning down, s
+
+
+@dataclass(frozen=True)
+class Servo:
+    tau_max: float  # servo torque saturation, N m
+    limit_pitch: float  # theta_p hinge stop, rad (symmetric)
+    limit_roll: float  # theta_r hinge stop, rad (symmetric)
+    stop_stiffness: float  # N m/rad beyond a stop
+    stop_damping: float  # N m s/rad beyond a stop
+
+
+@dataclass(frozen=True)
+class Contact:
+    points: tuple[tuple[float, float, float], ...]  # landing points in the body frame, m
+    stiffness: float  # N/m per point
+    damping: float  # N s/m per point
+    friction: float  # Coulomb coefficient
+    slip_speed: float  # regularisation speed of the friction law, m/s
+
+
+@dataclass(frozen=True)
+class Physics:
+    rate_hz: float  # fixed integration rate, Hz
+
+
+@dataclass(frozen=True)
+class Airframe:
+    name: str
+    environment: Environment
+    body: RigidBody
+    arm_s2: RigidBody
+    arm_s1: RigidBody
+    motor: RigidBody
+    geometry: Geometry
+    rotor: Rotor
+    servo: Servo
+    contact: Contact
+    physics: Physics
+    source: str = "<built-in>"
+
+    @property
+    def total_mass(self) -> float:
+        """Sum of the four bodies' masses, kg."""
+        return self.body.mass + self.arm_s2.mass + self.arm_s1.mass + self.motor.mass
+
+    def dynamics_params(self) -> np.ndarray:
+        """Parameter vector in the order of ``_generated.PARAM_NAMES``."""
+        b = [self.body, self.arm_s2, self.arm_s1, self.motor]
+        g = self.geometry
+        return np.array([self.environment.g, *(x.mass for x in b), *(i for x in b for i in x.inertia),
+                         g.d1, g.d2, g.d3, self.rotor.kf, self.rotor.kt], dtype=float)
+
+    def replace(self, **sections: Any) -> "Airframe":
+        """A copy with whole sections replaced (e.g. ``body=RigidBody(...)``)."""
+        return dataclasses.replace(self, **sections)
+
+    def scaled(self, mass: float = 1.0, inertia: float = 1.0) -> "Airframe":
+        """A copy with every body's mass and inertia scaled (model-error studies)."""
+        def sc(rb: RigidBody) -> RigidBody:
+            return RigidBody(rb.mass * mass, tuple(i * inertia for i in rb.inertia))
+        return self.replace(body=sc(self.body), arm_s2=sc(self.arm_s2), arm_s1=sc(self.arm_s1),
+                            motor=sc(self.motor), name=f"{self.name}*m{mass:g}*I{inertia:g}")
+
+
+_POSITIVE = {"mass", "g", "kf", "kt", "w_max", "tau_up", "tau_down", "tau_max", "limit_pitch",
+             "limit_roll", "stiffness", "rate_hz", "slip_speed"}
+_NON_NEGATIVE = {"stop_stiffness", "stop_damping", "damping", "friction", "d1", "d2", "d3"}
+
+
+def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
+    def fail(why: str) -> AirframeError:
+        return AirframeError(f"{src}: key '{key}': {why} (got {value!r})")
+    if typ is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise fail("expected a finite number")
+        leaf = key.rsplit(".", 1)[-1]
+        if leaf in _POSITIVE and value <= 0:
+            raise fail("must be positive")
+        if leaf in _NON_NEGATIVE and value < 0:
+            raise fail("must not be negative")
+        return float(value)
+    if typ is str:
+        if not isinstance(value, str):
+            raise fail("expected a string")
+        return value
+    if typ == tuple[float, float, float]:
+        if not isinstance(value, list) or len(value) != 3:
+            raise fail("expected a list of 3 numbers")
+        out = tuple(_convert(v, float, f"{key}[{i}]", src) for i, v in enumerate(value))
+        if key.endswith("inertia") and min(out) <= 0:
+            raise fail("moments of inertia must be positive")
+        return out
+    if typ == tuple[tuple[float, float, float], ...]:
+        if not isinstance(value, list) or not value:
+            raise fail("expected a non-empty list of [x, y, z] points")
+        return tuple(_convert(v, tuple[float, float, float], f"{key}[{i}]", src) for i, v in enumerate(value))
+    raise TypeError(typ)
+
+
+def _build(cls: type, data: Any, prefix: str, src: str) -> Any:
+    if not isinstance(data, dict):
+        raise AirframeError(f"{src}: key '{prefix}': expected a table")
+    names = {f.name for f in fields(cls) if f.name != "source"}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise AirframeError(f"{src}: unknown key '{prefix}{unknown[0]}'")
+    kwargs = {}
+    for f in fields(cls):
+        if f.name == "source":
+            continue
+        key = f"{prefix}{f.name}"
+        if f.name not in data:
+            raise AirframeError(f"{src}: missing key '{key}'")
+        sub = _SECTIONS.get(f.type)  # annotations are strings (postponed evaluation)
+        kwargs[f.name] = (_build(sub, data[f.name], key + ".", src) if sub
+                          else _convert(data[f.name], _TYPES[f.type], key, src))
+    return cls(**kwargs)
+
+
+_SECTIONS = {name: cls for name, cls in [("Environment", Environment), ("RigidBody", RigidBody),
+                                         ("Geometry", Geometry), ("Rotor", Rotor), ("Servo", Servo),
+                                         ("Contact", Contact), ("Physics", Physics)]}
+_TYPES = {"float": float, "str": str, "tuple[float, float, float]": tuple[float, float, float],
+          "tuple[tuple[float, float, float], ...]": tuple[tuple[float, float, float], ...]}
+
+
+def parse_airframe(data: dict, source: str = "<dict>") -> Airframe:
+    """Validate a parsed TOML document and build the airframe."""
+    af = _build(Airframe, data, "", source)
+    return dataclasses.replace(af, source=source)
+
+
+def load_airframe(path: str | Path | None = None) -> Airframe:
+    """Load and validate an airframe file; ``None`` loads the paper's default airframe."""
+    path = Path(path) if path is not None else DEFAULT_AIRFRAME
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise AirframeError(f"{path}: cannot read airframe file: {e.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise AirframeError(f"{path}: not valid TOML: {e}") from None
+    return parse_airframe(data, str(path))

@@ -1,0 +1,96 @@
+"""Compiled rigid-body dynamics of the four-body model: M(q) qdd + h(q, qd) = Q(q, u).
+
+The terms come from the symbolic derivation (``_generated.py``) and are compiled with numba
+(``cache=True``). Set ``COAX_NO_JIT=1`` to run them as plain Python (debugging).
+Coordinates, inputs and frames: see ``coax_model.derive``.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from . import _generated as gen
+
+if os.environ.get("COAX_NO_JIT") == "1":
+    def jit(f):
+        return f
+else:
+    from numba import njit
+
+    def jit(f):
+        return njit(cache=True, fastmath=False)(f)
+
+N_Q = 8
+N_U = 4
+mass_matrix = jit(gen.mass_matrix)
+bias_forces = jit(gen.bias_forces)
+input_forces = jit(gen.input_forces)
+energy_terms = jit(gen.energy)
+rest_jacobian_q = jit(gen.rest_jacobian_q)
+input_jacobian_u = jit(gen.input_jacobian_u)
+
+
+@jit
+def solve_spd(A, b, out):
+    """Solve A x = b for symmetric positive definite A (n x n) by Cholesky; A is overwritten."""
+    n = b.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        A[j, j] = np.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / A[j, j]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * out[k]
+        out[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * out[k]
+        out[i] = s / A[i, i]
+
+
+@jit
+def accelerations(q, qd, Q, p, out):
+    """qdd = M(q)^-1 (Q - h(q, qd)) for a total generalized force Q (8,)."""
+    M = np.empty((N_Q, N_Q))
+    h = np.empty(N_Q)
+    mass_matrix(q, p, M)
+    bias_forces(q, qd, p, h)
+    solve_spd(M, Q - h, out)
+
+
+def rigid_qdd(q, qd, u, p) -> np.ndarray:
+    """Generalized accelerations of the free rigid system under inputs u (no contact, no stops)."""
+    Q = np.empty(N_Q)
+    input_forces(np.asarray(q, float), np.asarray(u, float), p, Q)
+    out = np.empty(N_Q)
+    accelerations(np.asarray(q, float), np.asarray(qd, float), Q, p, out)
+    return out
+
+
+def mass_matrix_at(q, p) -> np.ndarray:
+    """M(q), 8 x 8."""
+    M = np.empty((N_Q, N_Q))
+    mass_matrix(np.asarray(q, float), p, M)
+    return M
+
+
+def energy(q, qd, p) -> tuple[float, float]:
+    """(kinetic, gravitational potential) energy, J; potential is zero at z = 0 for every body."""
+    out = np.empty(2)
+    energy_terms(np.asarray(q, float), np.asarray(qd, float), p, out)
+    return float(out[0]), float(out[1])
+
+
+def hover_input(airframe) -> np.ndarray:
+    """The paper's eq. (22): u0 = [0, 0, w0, w0] with w0 = sqrt(m_tot g / (2 kf)), rad/s."""
+    w0 = np.sqrt(airframe.total_mass * airframe.environment.g / (2.0 * airframe.rotor.kf))
+    return np.array([0.0, 0.0, w0, w0])

@@ -1,0 +1,86 @@
+"""Rotations and the forward kinematics of the four-body chain, written directly (not generated).
+
+Used by the plant (contact points), the sensors and the tests: the tests assemble M(q) from the
+body Jacobians given here and compare it with the symbolic derivation. Frames: W z-up inertial,
+B body (x forward, y left, z up); R_WB = Rz(psi) Ry(theta) Rx(phi).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dynamics import jit
+
+
+@jit
+def rotation_zyx(phi, theta, psi):
+    """R_WB = Rz(psi) Ry(theta) Rx(phi), maps body-frame vectors to W."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    return np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+                     [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+                     [-st, ct * sf, ct * cf]])
+
+
+@jit
+def euler_rate_matrix(phi, theta):
+    """E(phi, theta) with omega_B = E [phi_dot, theta_dot, psi_dot] (body rates, rad/s)."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    return np.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """One rigid body of the chain: CoM position/velocity in W, orientation, angular velocity."""
+    mass: float  # kg
+    inertia: np.ndarray  # (3,) principal moments in the body's own frame, kg m^2
+    pos_w: np.ndarray  # CoM, m
+    vel_w: np.ndarray  # CoM velocity, m/s
+    R_w: np.ndarray  # own frame -> W
+    omega_w: np.ndarray  # angular velocity in W, rad/s
+
+
+def body_chain(q: np.ndarray, qd: np.ndarray, airframe) -> list[BodyState]:
+    """Body, s2, s1 and motor assembly for generalized coordinates q and rates qd."""
+    x, y, z, phi, theta, psi, thp, thr = q
+    g = airframe.geometry
+    a1, a2, a3 = (np.array([0.0, 0.0, d]) for d in (g.d1, g.d2, g.d3))
+    R_b = rotation_zyx(phi, theta, psi)
+    R_1 = R_b @ rot_y(thp)
+    R_m = R_1 @ rot_x(thr)
+    w_b = R_b @ (euler_rate_matrix(phi, theta) @ qd[3:6])
+    w_1 = w_b + R_b @ np.array([0.0, qd[6], 0.0])
+    w_m = w_1 + R_1 @ np.array([qd[7], 0.0, 0.0])
+    r_b, v_b = np.array([x, y, z]), np.asarray(qd[:3], float)
+    r_2 = r_b + R_b @ a3
+    v_2 = v_b + np.cross(w_b, R_b @ a3)
+    r_1 = r_2 + R_1 @ a2
+    v_1 = v_2 + np.cross(w_1, R_1 @ a2)
+    r_m = r_1 + R_m @ a1
+    v_m = v_1 + np.cross(w_m, R_m @ a1)
+    spec = [(airframe.body, r_b, v_b, R_b, w_b), (airframe.arm_s2, r_2, v_2, R_b, w_b),
+            (airframe.arm_s1, r_1, v_1, R_1, w_1), (airframe.motor, r_m, v_m, R_m, w_m)]
+    return [BodyState(rb.mass, np.array(rb.inertia), r, v, R, w) for rb, r, v, R, w in spec]
+
+
+def momentum(q: np.ndarray, qd: np.ndarray, airframe) -> tuple[np.ndarray, np.ndarray]:
+    """Total linear momentum (kg m/s) and angular momentum about the W origin (kg m^2/s), in W."""
+    P = np.zeros(3)
+    L = np.zeros(3)
+    for b in body_chain(q, qd, airframe):
+        P += b.mass * b.vel_w
+        L += b.mass * np.cross(b.pos_w, b.vel_w) + b.R_w @ (b.inertia * (b.R_w.T @ b.omega_w))
+    return P, L

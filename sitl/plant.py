@@ -1,0 +1,196 @@
+"""The truth plant: rigid-body dynamics + actuators + hinge stops + ground, fixed-step RK4.
+
+State X (18,) = [q (8), qd (8), w1, w2]: q = [x, y, z, phi, theta, psi, theta_p, theta_r]
+(body CoM in the z-up frame W, m; ZYX Euler angles and hinge angles, rad), qd their rates
+(Euler-angle rates, not body rates), w1, w2 the rotor speeds (rad/s). A command is
+[tau_p, tau_r, w1, w2] (N m, N m, rad/s). No I/O, no clock: the caller steps it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coax_model.airframe import Airframe
+from coax_model.dynamics import accelerations, energy, input_forces, jit
+from coax_model.kinematics import euler_rate_matrix, rotation_zyx
+
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "theta_p", "theta_r",
+               "x_dot", "y_dot", "z_dot", "phi_dot", "theta_dot", "psi_dot", "theta_p_dot",
+               "theta_r_dot")
+N_X = 18
+
+# Layout of the packed configuration vector passed to the compiled kernel.
+(_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
+ _GROUND, _K_G, _C_G, _MU, _V_EPS, _N_CFG) = range(15)
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """Switches of the truth plant. ``dt=None`` takes the airframe's physics rate."""
+    ideal_actuators: bool = False  # apply commands exactly: no rotor lag, no saturation
+    ground: bool = True  # flat ground at z = 0 with the airframe's landing points
+    dt: float | None = None  # integration step, s
+
+
+@jit
+def _applied(X, cmd, cfg, u):
+    """Inputs the rigid body sees: clipped servo torques and the rotor-speed states."""
+    if cfg[_IDEAL] > 0.5:
+        u[:] = cmd
+        return
+    t = cfg[_TAU_MAX]
+    u[0] = min(max(cmd[0], -t), t)
+    u[1] = min(max(cmd[1], -t), t)
+    u[2] = X[16]
+    u[3] = X[17]
+
+
+@jit
+def _stops(q, qd, cfg, Q):
+    for i, lim in ((6, cfg[_LIM_P]), (7, cfg[_LIM_R])):
+        if q[i] > lim:
+            Q[i] -= max(0.0, cfg[_K_STOP] * (q[i] - lim) + cfg[_C_STOP] * qd[i])
+        elif q[i] < -lim:
+            Q[i] += max(0.0, cfg[_K_STOP] * (-lim - q[i]) - cfg[_C_STOP] * qd[i])
+
+
+@jit
+def _contact(q, qd, cfg, legs, Q):
+    """Spring-damper normal force and regularised Coulomb friction at each landing point."""
+    R = rotation_zyx(q[3], q[4], q[5])
+    E = euler_rate_matrix(q[3], q[4])
+    w_w = R @ (E @ qd[3:6])
+    for k in range(legs.shape[0]):
+        r = R @ legs[k]
+        depth = -(q[2] + r[2])
+        if depth <= 0.0:
+            continue
+        v = qd[:3] + np.cross(w_w, r)
+        fn = cfg[_K_G] * depth - cfg[_C_G] * v[2]
+        if fn <= 0.0:
+            continue
+        scale = -cfg[_MU] * fn / np.sqrt(v[0] * v[0] + v[1] * v[1] + cfg[_V_EPS] * cfg[_V_EPS])
+        F = np.array([scale * v[0], scale * v[1], fn])
+        Q[:3] += F
+        Q[3:6] += E.T @ np.cross(legs[k], R.T @ F)
+
+
+@jit
+def _rhs(X, cmd, p, cfg, legs, dX):
+    q = X[:8]
+    qd = X[8:16]
+    u = np.empty(4)
+    _applied(X, cmd, cfg, u)
+    if cfg[_IDEAL] > 0.5:
+        dX[16] = 0.0
+        dX[17] = 0.0
+    else:
+        for k in range(2):
+            wc = min(max(cmd[2 + k], 0.0), cfg[_W_MAX])
+            tau = cfg[_TAU_UP] if wc > X[16 + k] else cfg[_TAU_DOWN]
+            dX[16 + k] = (wc - X[16 + k]) / tau
+    Q = np.empty(8)
+    input_forces(q, u, p, Q)
+    _stops(q, qd, cfg, Q)
+    if cfg[_GROUND] > 0.5:
+        _contact(q, qd, cfg, legs, Q)
+    dX[:8] = qd
+    qdd = np.empty(8)
+    accelerations(q, qd, Q, p, qdd)
+    dX[8:16] = qdd
+
+
+@jit
+def _rk4(X, cmd, p, cfg, legs, dt, n):
+    """Advance X in place by n RK4 steps of dt with the command held (zero-order hold)."""
+    k1 = np.empty(N_X)
+    k2 = np.empty(N_X)
+    k3 = np.empty(N_X)
+    k4 = np.empty(N_X)
+    for _ in range(n):
+        if cfg[_IDEAL] > 0.5:
+            X[16] = cmd[2]
+            X[17] = cmd[3]
+        _rhs(X, cmd, p, cfg, legs, k1)
+        _rhs(X + 0.5 * dt * k1, cmd, p, cfg, legs, k2)
+        _rhs(X + 0.5 * dt * k2, cmd, p, cfg, legs, k3)
+        _rhs(X + dt * k3, cmd, p, cfg, legs, k4)
+        X += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def resting_height(airframe: Airframe) -> float:
+    """Body-CoM height (m) at which the level vehicle rests in static equilibrium on its points."""
+    c = airframe.contact
+    lowest = min(pt[2] for pt in c.points)
+    n = sum(1 for pt in c.points if pt[2] == lowest)
+    return -lowest - airframe.total_mass * airframe.environment.g / (n * c.stiffness)
+
+
+class Plant:
+    """Truth dynamics of one vehicle. ``step(cmd, n)`` advances n physics steps of ``dt``."""
+
+    def __init__(self, airframe: Airframe, options: PlantOptions = PlantOptions(),
+                 x0: np.ndarray | None = None):
+        self.airframe = airframe
+        self.options = options
+        self.dt = options.dt if options.dt is not None else 1.0 / airframe.physics.rate_hz
+        self.params = airframe.dynamics_params()
+        r, s, c = airframe.rotor, airframe.servo, airframe.contact
+        cfg = np.zeros(_N_CFG)
+        cfg[[_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
+             _GROUND, _K_G, _C_G, _MU, _V_EPS]] = [
+            float(options.ideal_actuators), r.tau_up, r.tau_down, r.w_max, s.tau_max,
+            s.limit_pitch, s.limit_roll, s.stop_stiffness, s.stop_damping,
+            float(options.ground), c.stiffness, c.damping, c.friction, c.slip_speed]
+        self._cfg = cfg
+        self._legs = np.array(c.points, dtype=float)
+        self.state = np.zeros(N_X) if x0 is None else np.array(x0, dtype=float)
+        if x0 is None and options.ground:
+            self.state[2] = resting_height(airframe)
+        self.t = 0.0
+        self._cmd = np.zeros(4)
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.state[:8]
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.state[8:16]
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        return self.state[16:18]
+
+    def step(self, cmd, n: int = 1, dt: float | None = None) -> None:
+        """Hold cmd = [tau_p, tau_r, w1, w2] for n steps of dt (default: the plant's dt)."""
+        self._cmd[:] = cmd
+        h = self.dt if dt is None else dt
+        _rk4(self.state, self._cmd, self.params, self._cfg, self._legs, h, n)
+        self.t += n * h
+
+    def applied_inputs(self, cmd=None) -> np.ndarray:
+        """[tau_p, tau_r, w1, w2] as the rigid body receives them under cmd (default: last)."""
+        u = np.empty(4)
+        c = self._cmd if cmd is None else np.asarray(cmd, float)
+        _applied(self.state, c, self._cfg, u)
+        return u
+
+    def derivative(self, cmd=None) -> np.ndarray:
+        """dX/dt at the current state under cmd (default: the last command)."""
+        dX = np.empty(N_X)
+        c = self._cmd if cmd is None else np.asarray(cmd, float)
+        _rhs(self.state, c, self.params, self._cfg, self._legs, dX)
+        return dX
+
+    def energy(self) -> float:
+        """Kinetic + gravitational potential energy of the four bodies, J."""
+        T, V = energy(self.q, self.qd, self.params)
+        return T + V
+
+    def generalized_inputs(self, u) -> np.ndarray:
+        """Q(q, u) of the rigid body for inputs u (no stops, no contact)."""
+        Q = np.empty(8)
+        input_forces(self.q, np.asarray(u, float), self.params, Q)
+        return Q

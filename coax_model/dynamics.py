@@ -58,13 +58,19 @@ def solve_spd(A, b, out):
 
 
 @jit
-def accelerations(q, qd, Q, p, out):
-    """qdd = M(q)^-1 (Q - h(q, qd)) for a total generalized force Q (8,)."""
-    M = np.empty((N_Q, N_Q))
-    h = np.empty(N_Q)
+def accelerations_into(q, qd, Q, p, M, h, out):
+    """qdd = M(q)^-1 (Q - h(q, qd)) into out, using caller-owned scratch M (8x8) and h (8,)."""
     mass_matrix(q, p, M)
     bias_forces(q, qd, p, h)
-    solve_spd(M, Q - h, out)
+    for i in range(N_Q):
+        h[i] = Q[i] - h[i]
+    solve_spd(M, h, out)
+
+
+@jit
+def accelerations(q, qd, Q, p, out):
+    """qdd = M(q)^-1 (Q - h(q, qd)) for a total generalized force Q (8,)."""
+    accelerations_into(q, qd, Q, p, np.empty((N_Q, N_Q)), np.empty(N_Q), out)
 
 
 def rigid_qdd(q, qd, u, p) -> np.ndarray:

@@ -14,22 +14,38 @@ from .dynamics import jit
 
 
 @jit
-def rotation_zyx(phi, theta, psi):
-    """R_WB = Rz(psi) Ry(theta) Rx(phi), maps body-frame vectors to W."""
+def rotation_zyx_into(phi, theta, psi, R):
+    """R_WB = Rz(psi) Ry(theta) Rx(phi) into R (3x3); maps body-frame vectors to W."""
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(theta), np.sin(theta)
     cp, sp = np.cos(psi), np.sin(psi)
-    return np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-                     [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-                     [-st, ct * sf, ct * cf]])
+    R[0, 0], R[0, 1], R[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
+    R[1, 0], R[1, 1], R[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
+    R[2, 0], R[2, 1], R[2, 2] = -st, ct * sf, ct * cf
 
 
 @jit
-def euler_rate_matrix(phi, theta):
-    """E(phi, theta) with omega_B = E [phi_dot, theta_dot, psi_dot] (body rates, rad/s)."""
+def euler_rate_matrix_into(phi, theta, E):
+    """E(phi, theta) into E (3x3), with omega_B = E [phi_dot, theta_dot, psi_dot] (rad/s)."""
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(theta), np.sin(theta)
-    return np.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
+    E[0, 0], E[0, 1], E[0, 2] = 1.0, 0.0, -st
+    E[1, 0], E[1, 1], E[1, 2] = 0.0, cf, sf * ct
+    E[2, 0], E[2, 1], E[2, 2] = 0.0, -sf, cf * ct
+
+
+def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R_WB = Rz(psi) Ry(theta) Rx(phi) (3x3)."""
+    R = np.empty((3, 3))
+    rotation_zyx_into(phi, theta, psi, R)
+    return R
+
+
+def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
+    """E(phi, theta) (3x3) with omega_B = E [phi_dot, theta_dot, psi_dot]."""
+    E = np.empty((3, 3))
+    euler_rate_matrix_into(phi, theta, E)
+    return E
 
 
 def rot_x(a: float) -> np.ndarray:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from coax_model.airframe import Airframe
-from coax_model.dynamics import accelerations, energy, input_forces, jit
-from coax_model.kinematics import euler_rate_matrix, rotation_zyx
+from coax_model.dynamics import accelerations_into, energy, input_forces, jit
+from coax_model.kinematics import euler_rate_matrix_into, rotation_zyx_into
 
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "theta_p", "theta_r",
                "x_dot", "y_dot", "z_dot", "phi_dot", "theta_dot", "psi_dot", "theta_p_dot",
@@ -22,7 +22,7 @@ N_X = 18
 
 # Layout of the packed configuration vector passed to the compiled kernel.
 (_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
- _GROUND, _K_G, _C_G, _MU, _V_EPS, _N_CFG) = range(15)
+ _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _N_CFG) = range(16)
 
 
 @dataclass(frozen=True)
@@ -56,31 +56,58 @@ def _stops(q, qd, cfg, Q):
 
 
 @jit
-def _contact(q, qd, cfg, legs, Q):
+def _contact(q, qd, cfg, legs, Q, ws):
     """Spring-damper normal force and regularised Coulomb friction at each landing point."""
-    R = rotation_zyx(q[3], q[4], q[5])
-    E = euler_rate_matrix(q[3], q[4])
-    w_w = R @ (E @ qd[3:6])
+    if q[2] > cfg[_REACH]:
+        return  # no landing point can touch the ground
+    R = ws[84:93].reshape((3, 3))
+    E = ws[93:102].reshape((3, 3))
+    wb = ws[102:105]
+    rotation_zyx_into(q[3], q[4], q[5], R)
+    euler_rate_matrix_into(q[3], q[4], E)
+    for i in range(3):
+        wb[i] = E[i, 0] * qd[3] + E[i, 1] * qd[4] + E[i, 2] * qd[5]  # body rates, body frame
     for k in range(legs.shape[0]):
-        r = R @ legs[k]
-        depth = -(q[2] + r[2])
+        lx, ly, lz = legs[k, 0], legs[k, 1], legs[k, 2]
+        depth = -(q[2] + R[2, 0] * lx + R[2, 1] * ly + R[2, 2] * lz)
         if depth <= 0.0:
             continue
-        v = qd[:3] + np.cross(w_w, r)
-        fn = cfg[_K_G] * depth - cfg[_C_G] * v[2]
+        # point velocity v = v_cm + R (w_b x l)
+        cx = wb[1] * lz - wb[2] * ly
+        cy = wb[2] * lx - wb[0] * lz
+        cz = wb[0] * ly - wb[1] * lx
+        vx = qd[0] + R[0, 0] * cx + R[0, 1] * cy + R[0, 2] * cz
+        vy = qd[1] + R[1, 0] * cx + R[1, 1] * cy + R[1, 2] * cz
+        vz = qd[2] + R[2, 0] * cx + R[2, 1] * cy + R[2, 2] * cz
+        fn = cfg[_K_G] * depth - cfg[_C_G] * vz
         if fn <= 0.0:
             continue
-        scale = -cfg[_MU] * fn / np.sqrt(v[0] * v[0] + v[1] * v[1] + cfg[_V_EPS] * cfg[_V_EPS])
-        F = np.array([scale * v[0], scale * v[1], fn])
-        Q[:3] += F
-        Q[3:6] += E.T @ np.cross(legs[k], R.T @ F)
+        scale = -cfg[_MU] * fn / np.sqrt(vx * vx + vy * vy + cfg[_V_EPS] * cfg[_V_EPS])
+        fx, fy = scale * vx, scale * vy
+        Q[0] += fx
+        Q[1] += fy
+        Q[2] += fn
+        # body-frame force R^T F, torque l x R^T F, generalized force E^T (l x R^T F)
+        bx = R[0, 0] * fx + R[1, 0] * fy + R[2, 0] * fn
+        by = R[0, 1] * fx + R[1, 1] * fy + R[2, 1] * fn
+        bz = R[0, 2] * fx + R[1, 2] * fy + R[2, 2] * fn
+        tx = ly * bz - lz * by
+        ty = lz * bx - lx * bz
+        tz = lx * by - ly * bx
+        Q[3] += E[0, 0] * tx + E[1, 0] * ty + E[2, 0] * tz
+        Q[4] += E[0, 1] * tx + E[1, 1] * ty + E[2, 1] * tz
+        Q[5] += E[0, 2] * tx + E[1, 2] * ty + E[2, 2] * tz
 
 
 @jit
-def _rhs(X, cmd, p, cfg, legs, dX):
+def _rhs(X, cmd, p, cfg, legs, dX, ws):
+    """dX/dt; ws is caller-owned scratch of length _N_WS."""
     q = X[:8]
     qd = X[8:16]
-    u = np.empty(4)
+    u = ws[:4]
+    Q = ws[4:12]
+    h = ws[12:20]
+    M = ws[20:84].reshape((8, 8))
     _applied(X, cmd, cfg, u)
     if cfg[_IDEAL] > 0.5:
         dX[16] = 0.0
@@ -90,33 +117,39 @@ def _rhs(X, cmd, p, cfg, legs, dX):
             wc = min(max(cmd[2 + k], 0.0), cfg[_W_MAX])
             tau = cfg[_TAU_UP] if wc > X[16 + k] else cfg[_TAU_DOWN]
             dX[16 + k] = (wc - X[16 + k]) / tau
-    Q = np.empty(8)
     input_forces(q, u, p, Q)
     _stops(q, qd, cfg, Q)
     if cfg[_GROUND] > 0.5:
-        _contact(q, qd, cfg, legs, Q)
+        _contact(q, qd, cfg, legs, Q, ws)
     dX[:8] = qd
-    qdd = np.empty(8)
-    accelerations(q, qd, Q, p, qdd)
-    dX[8:16] = qdd
+    accelerations_into(q, qd, Q, p, M, h, dX[8:16])
+
+
+_N_WS = 105
 
 
 @jit
 def _rk4(X, cmd, p, cfg, legs, dt, n):
     """Advance X in place by n RK4 steps of dt with the command held (zero-order hold)."""
-    k1 = np.empty(N_X)
-    k2 = np.empty(N_X)
-    k3 = np.empty(N_X)
-    k4 = np.empty(N_X)
+    k = np.empty((4, N_X))
+    Xs = np.empty(N_X)
+    ws = np.empty(_N_WS)
     for _ in range(n):
         if cfg[_IDEAL] > 0.5:
             X[16] = cmd[2]
             X[17] = cmd[3]
-        _rhs(X, cmd, p, cfg, legs, k1)
-        _rhs(X + 0.5 * dt * k1, cmd, p, cfg, legs, k2)
-        _rhs(X + 0.5 * dt * k2, cmd, p, cfg, legs, k3)
-        _rhs(X + dt * k3, cmd, p, cfg, legs, k4)
-        X += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        _rhs(X, cmd, p, cfg, legs, k[0], ws)
+        for i in range(N_X):
+            Xs[i] = X[i] + 0.5 * dt * k[0, i]
+        _rhs(Xs, cmd, p, cfg, legs, k[1], ws)
+        for i in range(N_X):
+            Xs[i] = X[i] + 0.5 * dt * k[1, i]
+        _rhs(Xs, cmd, p, cfg, legs, k[2], ws)
+        for i in range(N_X):
+            Xs[i] = X[i] + dt * k[2, i]
+        _rhs(Xs, cmd, p, cfg, legs, k[3], ws)
+        for i in range(N_X):
+            X[i] += dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
 def resting_height(airframe: Airframe) -> float:
@@ -139,10 +172,11 @@ class Plant:
         r, s, c = airframe.rotor, airframe.servo, airframe.contact
         cfg = np.zeros(_N_CFG)
         cfg[[_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
-             _GROUND, _K_G, _C_G, _MU, _V_EPS]] = [
+             _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH]] = [
             float(options.ideal_actuators), r.tau_up, r.tau_down, r.w_max, s.tau_max,
             s.limit_pitch, s.limit_roll, s.stop_stiffness, s.stop_damping,
-            float(options.ground), c.stiffness, c.damping, c.friction, c.slip_speed]
+            float(options.ground), c.stiffness, c.damping, c.friction, c.slip_speed,
+            max(np.linalg.norm(pt) for pt in c.points)]
         self._cfg = cfg
         self._legs = np.array(c.points, dtype=float)
         self.state = np.zeros(N_X) if x0 is None else np.array(x0, dtype=float)
@@ -181,7 +215,7 @@ class Plant:
         """dX/dt at the current state under cmd (default: the last command)."""
         dX = np.empty(N_X)
         c = self._cmd if cmd is None else np.asarray(cmd, float)
-        _rhs(self.state, c, self.params, self._cfg, self._legs, dX)
+        _rhs(self.state, c, self.params, self._cfg, self._legs, dX, np.empty(_N_WS))
         return dX
 
     def energy(self) -> float:

@@ -1,0 +1,121 @@
+"""Every frame and unit conversion of the project, in one place.
+
+Frames:
+- W: the paper's inertial frame, z up. We fix its horizontal axes as ENU (x east, y north).
+- B: the paper's body frame, x forward, y left, z up (FLU). R_WB = Rz(psi) Ry(theta) Rx(phi).
+- NED: MAVLink's local frame (x north, y east, z down), origin at home.
+- FRD: MAVLink's body frame (x forward, y right, z down).
+- WGS84 geodetic (lat, lon in deg, alt in m above the ellipsoid, used as AMSL here), through
+  pymap3d about the home position.
+
+Quaternions are [w, x, y, z] (MAVLink order), rotating body vectors into the local frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pymap3d
+
+# Constant axis permutations (each is its own inverse).
+ENU_TO_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
+
+
+def enu_to_ned(v_enu: np.ndarray) -> np.ndarray:
+    """Vector(s) from W (ENU, z up) to NED; works on (3,) or (n, 3)."""
+    v = np.asarray(v_enu, float)
+    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
+
+
+ned_to_enu = enu_to_ned  # the permutation is an involution
+
+
+def flu_to_frd(v_flu: np.ndarray) -> np.ndarray:
+    """Body vector(s) from FLU (the paper's body frame) to FRD."""
+    v = np.asarray(v_flu, float)
+    return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
+
+
+frd_to_flu = flu_to_frd
+
+
+def R_ned_frd_from_R_wb(R_wb: np.ndarray) -> np.ndarray:
+    """Attitude in MAVLink frames (FRD body -> NED) from the paper's R_WB (FLU body -> ENU)."""
+    return ENU_TO_NED @ R_wb @ FLU_TO_FRD
+
+
+R_wb_from_R_ned_frd = R_ned_frd_from_R_wb  # both maps are conjugations by involutions
+
+
+def euler_zyx_from_R(R: np.ndarray) -> tuple[float, float, float]:
+    """(roll, pitch, yaw), rad, with R = Rz(yaw) Ry(pitch) Rx(roll); valid for |pitch| < 90 deg."""
+    pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
+    roll = float(np.arctan2(R[2, 1], R[2, 2]))
+    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+    return roll, pitch, yaw
+
+
+def euler_ned_from_paper(phi: float, theta: float, psi: float) -> tuple[float, float, float]:
+    """MAVLink (roll, pitch, yaw) in FRD/NED from the paper's (phi, theta, psi) in FLU/ENU.
+
+    roll = phi, pitch = -theta (the paper's positive theta tilts the nose down), yaw = pi/2 - psi
+    (heading from north, clockwise), wrapped to (-pi, pi].
+    """
+    return phi, -theta, wrap_pi(np.pi / 2 - psi)
+
+
+def euler_paper_from_ned(roll: float, pitch: float, yaw: float) -> tuple[float, float, float]:
+    """Inverse of :func:`euler_ned_from_paper`."""
+    return roll, -pitch, wrap_pi(np.pi / 2 - yaw)
+
+
+def wrap_pi(a: float) -> float:
+    """Angle wrapped to [-pi, pi), rad."""
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def quat_from_R(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion [w, x, y, z] (w >= 0) of a rotation matrix."""
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = [0.0] * 4
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.array(q)
+    return q if q[0] >= 0 else -q
+
+
+def R_from_quat(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a quaternion [w, x, y, z] (normalised here)."""
+    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+@dataclass(frozen=True)
+class Home:
+    """Geodetic origin of the local frames: lat, lon (deg), alt (m AMSL)."""
+    lat_deg: float = 47.397742
+    lon_deg: float = 8.545594
+    alt_m: float = 488.0
+
+
+def ned_to_geodetic(ned: np.ndarray, home: Home) -> tuple[float, float, float]:
+    """(lat deg, lon deg, alt m) of a NED position (m) about home (WGS84, pymap3d)."""
+    lat, lon, alt = pymap3d.ned2geodetic(ned[0], ned[1], ned[2], home.lat_deg, home.lon_deg, home.alt_m)
+    return float(lat), float(lon), float(alt)
+
+
+def geodetic_to_ned(lat_deg: float, lon_deg: float, alt_m: float, home: Home) -> np.ndarray:
+    """NED position (m) about home of a geodetic point (WGS84, pymap3d)."""
+    return np.array(pymap3d.geodetic2ned(lat_deg, lon_deg, alt_m, home.lat_deg, home.lon_deg, home.alt_m))

@@ -1,8 +1,10 @@
-"""Airframe file (TOML): masses, inertias, offsets, coefficients, actuator limits, contact.
+"""Airframe file (TOML): masses, inertias, offsets, coefficients, actuator limits, contact,
+and the simulated sensors' rates and error models.
 
 ``load_airframe(path)`` validates the file and returns a frozen :class:`Airframe`; a missing
 key, an unknown key, a wrong type, a negative mass or a non-positive inertia raises
-:class:`AirframeError` naming the key and the file. Units are SI; frames as in ``frames``.
+:class:`AirframeError` naming the key and the file. Units are SI (sensor keys name any other
+unit: ``_g``, ``_dps``, ``_deg``, ``_gauss``); frames as in ``frames``.
 """
 from __future__ import annotations
 
@@ -73,6 +75,70 @@ class Physics:
 
 
 @dataclass(frozen=True)
+class NoiseModel:
+    """Error model of one three-axis sensor, in the sensor's unit u (Gazebo's IMU model)."""
+    noise_density: float  # white noise, u/sqrt(Hz); per-sample std = noise_density * sqrt(rate)
+    random_walk: float  # bias driving noise, u/s/sqrt(Hz), of a first-order Gauss-Markov bias
+    bias_tau: float  # correlation time of that bias, s
+    turn_on_sigma: float  # constant bias drawn once at start, u (1-sigma per axis)
+
+
+@dataclass(frozen=True)
+class ImuSensor:
+    rate_hz: float  # accel + gyro rate; also the sensor clock the other rates are scheduled on
+    accel_range_g: float  # full scale, standard g (9.80665 m/s^2)
+    gyro_range_dps: float  # full scale, deg/s
+    adc_bits: int  # signed output word: step = full scale / 2**(adc_bits - 1)
+    accel: NoiseModel  # m/s^2
+    gyro: NoiseModel  # rad/s
+
+
+@dataclass(frozen=True)
+class BaroSensor:
+    rate_hz: float
+    noise_pa: float  # white noise on the pressure, Pa (1-sigma)
+    drift_pa_per_s: float  # linear drift of the pressure reading, Pa/s
+
+
+@dataclass(frozen=True)
+class MagSensor:
+    rate_hz: float
+    declination_deg: float  # Earth field at home: east of true north, deg
+    inclination_deg: float  # below the horizontal (positive down), deg
+    strength_gauss: float  # total intensity, gauss
+    noise: NoiseModel  # gauss
+
+
+@dataclass(frozen=True)
+class GpsSensor:
+    rate_hz: float
+    delay_s: float  # latency: a fix delivered at t is the position at t - delay_s
+    pos_noise_h_m: float  # white position noise per horizontal axis (N, E), m (1-sigma)
+    pos_noise_v_m: float  # white position noise, vertical, m
+    vel_noise_mps: float  # white velocity noise per NED axis, m/s
+    correlated_sigma_h_m: float  # Gauss-Markov position error per horizontal axis, m (steady std)
+    correlated_sigma_v_m: float  # ... vertical, m
+    correlated_tau_s: float  # its correlation time, s
+    satellites: int
+
+
+@dataclass(frozen=True)
+class ServoEncoderSensor:
+    rate_hz: float
+    noise_rad: float  # white noise on each hinge angle, rad (1-sigma)
+    resolution_bits: int  # counts per full turn = 2**resolution_bits
+
+
+@dataclass(frozen=True)
+class Sensors:
+    imu: ImuSensor
+    baro: BaroSensor
+    mag: MagSensor
+    gps: GpsSensor
+    servo: ServoEncoderSensor
+
+
+@dataclass(frozen=True)
 class Airframe:
     name: str
     environment: Environment
@@ -85,12 +151,22 @@ class Airframe:
     servo: Servo
     contact: Contact
     physics: Physics
+    sensors: Sensors
     source: str = "<built-in>"
 
     @property
     def total_mass(self) -> float:
         """Sum of the four bodies' masses, kg."""
         return self.body.mass + self.arm_s2.mass + self.arm_s1.mass + self.motor.mass
+
+    @property
+    def rest_height(self) -> float:
+        """Body-CoM height (m) at which the level vehicle rests in static equilibrium on its
+        lowest landing points (servos centred, rotors off)."""
+        c = self.contact
+        lowest = min(pt[2] for pt in c.points)
+        n = sum(1 for pt in c.points if pt[2] == lowest)
+        return -lowest - self.total_mass * self.environment.g / (n * c.stiffness)
 
     def dynamics_params(self) -> np.ndarray:
         """Parameter vector in the order of ``_generated.PARAM_NAMES``."""
@@ -112,14 +188,21 @@ class Airframe:
 
 
 _POSITIVE = {"mass", "g", "kf", "kt", "w_max", "tau_up", "tau_down", "tau_max", "limit_pitch",
-             "limit_roll", "stiffness", "rate_hz", "slip_speed"}
-_NON_NEGATIVE = {"stop_stiffness", "stop_damping", "damping", "friction", "d1", "d2", "d3"}
+             "limit_roll", "stiffness", "rate_hz", "slip_speed",
+             "bias_tau", "accel_range_g", "gyro_range_dps", "adc_bits", "strength_gauss",
+             "correlated_tau_s", "satellites", "resolution_bits"}
+_NON_NEGATIVE = {"stop_stiffness", "stop_damping", "damping", "friction", "d1", "d2", "d3",
+                 "noise_density", "random_walk", "turn_on_sigma", "noise_pa", "delay_s",
+                 "pos_noise_h_m", "pos_noise_v_m", "vel_noise_mps", "correlated_sigma_h_m",
+                 "correlated_sigma_v_m", "noise_rad"}
 
 
 def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
     def fail(why: str) -> AirframeError:
         return AirframeError(f"{src}: key '{key}': {why} (got {value!r})")
-    if typ is float:
+    if typ is float or typ is int:
+        if typ is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise fail("expected an integer")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise fail("expected a finite number")
         leaf = key.rsplit(".", 1)[-1]
@@ -127,7 +210,7 @@ def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
             raise fail("must be positive")
         if leaf in _NON_NEGATIVE and value < 0:
             raise fail("must not be negative")
-        return float(value)
+        return typ(value)
     if typ is str:
         if not isinstance(value, str):
             raise fail("expected a string")
@@ -166,16 +249,37 @@ def _build(cls: type, data: Any, prefix: str, src: str) -> Any:
     return cls(**kwargs)
 
 
-_SECTIONS = {name: cls for name, cls in [("Environment", Environment), ("RigidBody", RigidBody),
-                                         ("Geometry", Geometry), ("Rotor", Rotor), ("Servo", Servo),
-                                         ("Contact", Contact), ("Physics", Physics)]}
-_TYPES = {"float": float, "str": str, "tuple[float, float, float]": tuple[float, float, float],
+_SECTIONS = {cls.__name__: cls for cls in [
+    Environment, RigidBody, Geometry, Rotor, Servo, Contact, Physics, NoiseModel, ImuSensor,
+    BaroSensor, MagSensor, GpsSensor, ServoEncoderSensor, Sensors]}
+_TYPES = {"float": float, "int": int, "str": str, "tuple[float, float, float]": tuple[float, float, float],
           "tuple[tuple[float, float, float], ...]": tuple[tuple[float, float, float], ...]}
+
+
+def _check_sensors(s: Sensors, src: str) -> None:
+    """Checks across keys: rates on the IMU's sensor clock, GPS delay a whole number of ticks."""
+    def fail(key: str, value: float, why: str) -> AirframeError:
+        return AirframeError(f"{src}: key 'sensors.{key}': {why} (got {value!r})")
+    clock = s.imu.rate_hz
+    for name in ("imu", "baro", "mag", "gps", "servo"):
+        rate = getattr(s, name).rate_hz
+        if not rate.is_integer():
+            raise fail(f"{name}.rate_hz", rate, "must be a whole number of Hz")
+        if rate > clock:
+            raise fail(f"{name}.rate_hz", rate, f"must not exceed the IMU rate ({clock:g} Hz)")
+    ticks = s.gps.delay_s * clock
+    if abs(ticks - round(ticks)) > 1e-9:
+        raise fail("gps.delay_s", s.gps.delay_s, f"must be a multiple of the IMU period 1/{clock:g} s")
+    if abs(s.mag.inclination_deg) > 90.0:
+        raise fail("mag.inclination_deg", s.mag.inclination_deg, "must lie in [-90, 90]")
+    if abs(s.mag.declination_deg) > 180.0:
+        raise fail("mag.declination_deg", s.mag.declination_deg, "must lie in [-180, 180]")
 
 
 def parse_airframe(data: dict, source: str = "<dict>") -> Airframe:
     """Validate a parsed TOML document and build the airframe."""
     af = _build(Airframe, data, "", source)
+    _check_sensors(af.sensors, source)
     return dataclasses.replace(af, source=source)
 
 

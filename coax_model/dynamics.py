@@ -96,7 +96,13 @@ def energy(q, qd, p) -> tuple[float, float]:
     return float(out[0]), float(out[1])
 
 
-def hover_input(airframe) -> np.ndarray:
-    """The paper's eq. (22): u0 = [0, 0, w0, w0] with w0 = sqrt(m_tot g / (2 kf)), rad/s."""
-    w0 = np.sqrt(airframe.total_mass * airframe.environment.g / (2.0 * airframe.rotor.kf))
+def hover_u(params: np.ndarray) -> np.ndarray:
+    """The paper's eq. (22): u0 = [0, 0, w0, w0], w0 = sqrt(m_tot g / (2 kf)) rad/s."""
+    g, m_tot, kf = params[0], params[1:5].sum(), params[20]
+    w0 = np.sqrt(m_tot * g / (2.0 * kf))
     return np.array([0.0, 0.0, w0, w0])
+
+
+def hover_input(airframe) -> np.ndarray:
+    """Hover input of an airframe (eq. 22), [tau_p, tau_r, w1, w2]."""
+    return hover_u(airframe.dynamics_params())

@@ -14,7 +14,7 @@ from typing import TextIO
 
 import numpy as np
 
-from .plant import STATE_NAMES, Plant, PlantOptions, resting_height
+from .plant import STATE_NAMES, Plant, PlantOptions
 
 INPUT_COLUMNS = ("t", "tau_p", "tau_r", "w1", "w2")
 OUTPUT_COLUMNS = ("t", *STATE_NAMES, "tau_p", "tau_r", "w1", "w2", "energy")
@@ -84,7 +84,7 @@ def initial_state(plant: Plant, table: InputTable, x0: str | None) -> np.ndarray
     """Default: at rest on the ground (or at the origin without ground); rotors at the first command."""
     X = np.zeros(18)
     if plant.options.ground:
-        X[2] = resting_height(plant.airframe)
+        X[2] = plant.airframe.rest_height
     X[:16] = parse_state(x0 or "", X[:16])
     X[16:18] = np.clip(table.u[0, 2:], 0.0, plant.airframe.rotor.w_max)
     return X

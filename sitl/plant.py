@@ -152,14 +152,6 @@ def _rk4(X, cmd, p, cfg, legs, dt, n):
             X[i] += dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
-def resting_height(airframe: Airframe) -> float:
-    """Body-CoM height (m) at which the level vehicle rests in static equilibrium on its points."""
-    c = airframe.contact
-    lowest = min(pt[2] for pt in c.points)
-    n = sum(1 for pt in c.points if pt[2] == lowest)
-    return -lowest - airframe.total_mass * airframe.environment.g / (n * c.stiffness)
-
-
 class Plant:
     """Truth dynamics of one vehicle. ``step(cmd, n)`` advances n physics steps of ``dt``."""
 
@@ -181,7 +173,7 @@ class Plant:
         self._legs = np.array(c.points, dtype=float)
         self.state = np.zeros(N_X) if x0 is None else np.array(x0, dtype=float)
         if x0 is None and options.ground:
-            self.state[2] = resting_height(airframe)
+            self.state[2] = airframe.rest_height
         self.t = 0.0
         self._cmd = np.zeros(4)
 

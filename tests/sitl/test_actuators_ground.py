@@ -6,7 +6,7 @@ import pytest
 
 from coax_model.airframe import load_airframe
 from coax_model.dynamics import hover_input
-from sitl.plant import Plant, PlantOptions, resting_height
+from sitl.plant import Plant, PlantOptions
 
 AF = load_airframe()
 
@@ -48,7 +48,7 @@ def test_hinge_stop_holds_the_pendulum():
 
 def test_starts_at_rest_on_the_ground_without_drift_or_jitter():
     plant = Plant(AF)
-    assert plant.q[2] == pytest.approx(resting_height(AF))
+    assert plant.q[2] == pytest.approx(AF.rest_height)
     X0 = plant.state.copy()
     plant.step(np.zeros(4), 10_000)
     assert np.max(np.abs(plant.state[:16] - X0[:16])) < 1e-9
@@ -76,7 +76,7 @@ def test_takes_off_and_lands():
     plant = Plant(AF)
     w0 = hover_input(AF)[2]
     plant.step([0, 0, 1.2 * w0, 1.2 * w0], 600)
-    assert plant.q[2] > resting_height(AF) + 0.1 and plant.qd[2] > 1.0  # airborne, climbing
+    assert plant.q[2] > AF.rest_height + 0.1 and plant.qd[2] > 1.0  # airborne, climbing
     plant.step([0, 0, 0.0, 0.0], 4000)  # rotors off: it falls back and comes to rest
-    assert plant.q[2] == pytest.approx(resting_height(AF), abs=2e-3)
+    assert plant.q[2] == pytest.approx(AF.rest_height, abs=2e-3)
     assert np.max(np.abs(plant.qd)) < 1e-2

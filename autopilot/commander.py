@@ -1,0 +1,80 @@
+"""Commander (minimal, for in-process flights): arming, flight phases, land detection and
+auto-disarm. Times are simulation seconds; no clocks."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+
+class Phase(Enum):
+    DISARMED = "disarmed"
+    ARMED = "armed"  # on the ground, waiting for a takeoff
+    FLYING = "flying"  # following the navigator's plan
+    LANDING = "landing"
+
+
+@dataclass(frozen=True)
+class CommanderConfig:
+    land_speed: float = 0.4  # descent speed of a landing, m/s
+    disarm_after_land_s: float = 2.0  # PX4 COM_DISARM_LAND
+    landed_height_m: float = 0.03  # above the resting height, counts as on the ground
+    landed_speed: float = 0.05  # m/s, below which the vehicle counts as at rest
+    landed_thrust_frac: float = 0.7  # commanded thrust / hover thrust below which it is landed
+
+
+class Commander:
+    """Phases DISARMED -> ARMED -> FLYING -> LANDING -> DISARMED, with a land detector."""
+
+    def __init__(self, rest_height_m: float, config: CommanderConfig = CommanderConfig()):
+        self.config = config
+        self.rest_height = rest_height_m
+        self.phase = Phase.DISARMED
+        self._landed_since: float | None = None
+
+    @property
+    def armed(self) -> bool:
+        return self.phase is not Phase.DISARMED
+
+    def arm(self, t: float, on_ground: bool) -> tuple[bool, str]:
+        """Arm if the preflight check passes (on the ground)."""
+        if self.armed:
+            return True, "already armed"
+        if not on_ground:
+            return False, "not on the ground"
+        self.phase = Phase.ARMED
+        return True, "armed"
+
+    def disarm(self) -> None:
+        self.phase = Phase.DISARMED
+        self._landed_since = None
+
+    def takeoff(self) -> bool:
+        if self.phase is not Phase.ARMED:
+            return False
+        self.phase = Phase.FLYING
+        return True
+
+    def land(self) -> bool:
+        if self.phase is not Phase.FLYING:
+            return False
+        self.phase = Phase.LANDING
+        self._landed_since = None
+        return True
+
+    def on_ground(self, z: float, speed: float, thrust_frac: float = 0.0) -> bool:
+        """Land detector: low, slow, and not pushing (thrust below a fraction of hover)."""
+        c = self.config
+        return (z < self.rest_height + c.landed_height_m and speed < c.landed_speed
+                and thrust_frac < c.landed_thrust_frac)
+
+    def update(self, t: float, z: float, speed: float, thrust_frac: float) -> None:
+        """Auto-disarm COM_DISARM_LAND seconds after touchdown during a landing."""
+        if self.phase is not Phase.LANDING:
+            return
+        if self.on_ground(z, speed, thrust_frac):
+            if self._landed_since is None:
+                self._landed_since = t
+            elif t - self._landed_since >= self.config.disarm_after_land_s:
+                self.disarm()
+        else:
+            self._landed_since = None

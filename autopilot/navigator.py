@@ -1,0 +1,62 @@
+"""Navigator: which reference trajectory is active when.
+
+A plan is a list of legs (t_from, trajectory); at time t the last leg with t_from <= t gives
+the reference. Every trajectory holds its end state, so consecutive legs that start where
+the previous one rests join smoothly.
+"""
+from __future__ import annotations
+
+import bisect
+
+import numpy as np
+
+from autopilot.trajectories import FlatOutput, Hover, Segment, Trajectory
+
+
+class Navigator:
+    """The active reference (W z-up, SI) built from a list of legs."""
+
+    def __init__(self, legs: list[tuple[float, Trajectory]] | None = None):
+        self._starts: list[float] = []
+        self._legs: list[Trajectory] = []
+        for t_from, traj in legs or []:
+            self.append(t_from, traj)
+
+    def append(self, t_from: float, traj: Trajectory) -> None:
+        """Add a leg from t_from (s) on; legs must be appended in time order."""
+        if self._starts and t_from < self._starts[-1]:
+            raise ValueError("legs must be appended in time order")
+        self._starts.append(float(t_from))
+        self._legs.append(traj)
+
+    def truncate(self, t: float) -> None:
+        """Drop the legs that start after t (before a new leg takes over at t)."""
+        i = bisect.bisect_right(self._starts, t)
+        del self._starts[i:], self._legs[i:]
+
+    def active(self, t: float) -> Trajectory:
+        i = bisect.bisect_right(self._starts, t) - 1
+        if i < 0:
+            raise ValueError(f"no leg active at t = {t}")
+        return self._legs[i]
+
+    def reference(self, t: float) -> FlatOutput:
+        return self.active(t).update(t)
+
+    @property
+    def end_time(self) -> float:
+        """Time (s) after which the last leg is stationary."""
+        return self._legs[-1].duration if self._legs else 0.0
+
+    def land(self, t: float, ground_pos: np.ndarray, speed: float, accel: float = 0.5) -> Segment:
+        """Replace the plan from t on by a descent from the current reference to ground_pos."""
+        here = self.reference(t)
+        self.truncate(t)
+        seg = Segment(here.pos, ground_pos, t, speed, accel, yaw0=here.yaw)
+        self.append(t, seg)
+        return seg
+
+    def hold(self, t: float, pos: np.ndarray, yaw: float) -> None:
+        """Replace the plan from t on by a hover at pos."""
+        self.truncate(t)
+        self.append(t, Hover(pos, yaw))

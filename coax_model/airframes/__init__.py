@@ -1,0 +1,1 @@
+"""Airframe files (``*.toml``) and the named sensor-noise presets built on them."""

@@ -19,7 +19,6 @@ class CommanderConfig:
     disarm_after_land_s: float = 2.0  # PX4 COM_DISARM_LAND
     landed_height_m: float = 0.03  # above the resting height, counts as on the ground
     landed_speed: float = 0.05  # m/s, below which the vehicle counts as at rest
-    landed_thrust_frac: float = 0.7  # commanded thrust / hover thrust below which it is landed
 
 
 class Commander:
@@ -61,20 +60,22 @@ class Commander:
         self._landed_since = None
         return True
 
-    def on_ground(self, z: float, speed: float, thrust_frac: float = 0.0) -> bool:
-        """Land detector: low, slow, and not pushing (thrust below a fraction of hover)."""
-        c = self.config
-        return (z < self.rest_height + c.landed_height_m and speed < c.landed_speed
-                and thrust_frac < c.landed_thrust_frac)
+    @property
+    def touched_down(self) -> bool:
+        """During a landing: the land detector has fired (the rotors spool down)."""
+        return self.phase is Phase.LANDING and self._landed_since is not None
 
-    def update(self, t: float, z: float, speed: float, thrust_frac: float) -> None:
+    def on_ground(self, z: float, speed: float) -> bool:
+        """Land detector: within a few cm of the resting height and at rest."""
+        c = self.config
+        return z < self.rest_height + c.landed_height_m and speed < c.landed_speed
+
+    def update(self, t: float, z: float, speed: float) -> None:
         """Auto-disarm COM_DISARM_LAND seconds after touchdown during a landing."""
         if self.phase is not Phase.LANDING:
             return
-        if self.on_ground(z, speed, thrust_frac):
+        if self.touched_down or self.on_ground(z, speed):
             if self._landed_since is None:
                 self._landed_since = t
             elif t - self._landed_since >= self.config.disarm_after_land_s:
                 self.disarm()
-        else:
-            self._landed_since = None

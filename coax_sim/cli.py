@@ -1,0 +1,83 @@
+"""``coax-sim``: launcher and experiment front end (``fly`` flies a scenario in one process)."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from autopilot.control.design import ControllerConfig
+from coax_model.airframe import AirframeError, load_airframe
+
+from .runner import ESTIMATORS, fly
+from .scenarios import SCENARIOS, ScenarioParams
+
+
+def _add_fly(sub) -> None:
+    p = sub.add_parser("fly", help="fly a scenario (takeoff, hover, helix, square)",
+                       description="Fly one of the paper's scenarios and write DIR/metrics.json "
+                                   "and DIR/flight.npz (time series).")
+    p.add_argument("scenario", choices=SCENARIOS)
+    p.add_argument("--estimator", choices=ESTIMATORS, default="truth")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", metavar="DIR", default=None, help="output folder (default runs/SCENARIO)")
+    p.add_argument("--airframe", metavar="F", help="the simulated vehicle (default: the paper's)")
+    p.add_argument("--autopilot-airframe", metavar="F", help="the autopilot's model (default: --airframe)")
+    p.add_argument("--plant-mass-scale", type=float, default=1.0,
+                   help="scale the simulated vehicle's masses (model-error study)")
+    p.add_argument("--plant-inertia-scale", type=float, default=1.0)
+    p.add_argument("--no-feedforward", action="store_true", help="the paper's design: no feedforward")
+    p.add_argument("--no-integral", action="store_true", help="no integral action on position")
+    p.add_argument("--delay-samples", type=int, choices=(0, 1), default=0,
+                   help="design for this many samples of command latency")
+    defaults = ScenarioParams()
+    for f in dataclasses.fields(ScenarioParams):
+        p.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(defaults, f.name),
+                       help=f"scenario parameter (default {getattr(defaults, f.name)})")
+    p.set_defaults(func=_fly)
+
+
+def _fly(args: argparse.Namespace) -> int:
+    plant_af = load_airframe(args.airframe)
+    if args.plant_mass_scale != 1.0 or args.plant_inertia_scale != 1.0:
+        plant_af_scaled = plant_af.scaled(args.plant_mass_scale, args.plant_inertia_scale)
+    else:
+        plant_af_scaled = plant_af
+    ap_af = load_airframe(args.autopilot_airframe) if args.autopilot_airframe else plant_af
+    params = ScenarioParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ScenarioParams)})
+    ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
+                           delay_samples=args.delay_samples)
+    out = Path(args.out or f"runs/{args.scenario}")
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}) -> {out}")
+    result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
+                 controller=ctl, estimator=args.estimator, seed=args.seed, progress=print)
+    result.data.save(out / "flight.npz")
+    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+    m = result.metrics
+    print(f"done: sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s (rtf {m['rtf']:.0f}x); "
+          f"position error rms {m['rms_pos_err_m'] * 1e3:.2f} mm, max {m['max_pos_err_m'] * 1e3:.2f} mm; "
+          f"attitude rms {m['rms_att_err_deg']:.3f} deg; servo saturation {m['servo_sat_fraction']:.3f}")
+    print(f"wrote {out / 'metrics.json'} and {out / 'flight.npz'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="coax-sim", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+    _add_fly(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (AirframeError, ValueError) as e:
+        print(f"coax-sim: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

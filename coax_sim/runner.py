@@ -1,0 +1,150 @@
+"""In-process flight runner: the truth plant and the flight stack in one loop, deterministic.
+
+Per controller period (1 / rate, 4 ms by default): the flight stack reads the state, returns a
+command, and the plant integrates its 1 kHz physics substeps with that command held.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from autopilot.control.design import ControllerConfig
+from autopilot.flight_stack import FlightStack
+from coax_model.airframe import Airframe
+from coax_model.kinematics import rotation_zyx
+from sitl.plant import Plant, PlantOptions
+
+from .scenarios import ScenarioParams, build_script
+
+ESTIMATORS = ("truth",)
+
+
+@dataclass
+class FlightData:
+    """Time series, one row per controller step (paper frames, SI units)."""
+    t: np.ndarray  # (n,) s
+    truth: np.ndarray  # (n, 18) plant state [q, qd, w1, w2]
+    estimate: np.ndarray  # (n, 16) the state the controller saw [q, qd]
+    reference: np.ndarray  # (n, 15) flat output [pos, vel, acc, jerk, snap]
+    reference_yaw: np.ndarray  # (n, 3) [yaw, yaw_rate, yaw_acc]
+    q_ref: np.ndarray  # (n, 8) feedforward reference coordinates
+    command: np.ndarray  # (n, 4) [tau_p, tau_r, w1, w2] as commanded
+    applied: np.ndarray  # (n, 4) as the plant applied them (saturation, rotor lag)
+    phase: np.ndarray  # (n,) commander phase names
+    tracking: tuple[float, float] = (0.0, 0.0)
+
+    def save(self, path) -> None:
+        np.savez_compressed(path, **{k: v for k, v in self.__dict__.items()})
+
+
+@dataclass
+class FlightResult:
+    data: FlightData
+    metrics: dict = field(default_factory=dict)
+
+
+def attitude_error_deg(q_true: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Angle (deg) of R_ref^T R_true per row, from ZYX Euler angles (n, 3)."""
+    out = np.empty(len(q_true))
+    for i, (a, b) in enumerate(zip(q_true, q_ref)):
+        R = rotation_zyx(*b).T @ rotation_zyx(*a)
+        out[i] = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)))
+    return out
+
+
+def metrics(data: FlightData, airframe: Airframe) -> dict:
+    """Tracking metrics over the tracking window: TRUE position against the reference path."""
+    t0, t1 = data.tracking
+    m = (data.t >= t0) & (data.t <= t1)
+    err = np.linalg.norm(data.truth[m, :3] - data.reference[m, :3], axis=1)
+    att = attitude_error_deg(data.truth[m, 3:6], data.q_ref[m, 3:6])
+    armed = data.phase != "disarmed"
+    servo_sat = np.any(np.abs(data.command[armed, :2]) >= airframe.servo.tau_max * (1 - 1e-9), axis=1)
+    return {
+        "rms_pos_err_m": float(np.sqrt(np.mean(err**2))),
+        "max_pos_err_m": float(err.max()),
+        "rms_alt_err_m": float(np.sqrt(np.mean((data.truth[m, 2] - data.reference[m, 2]) ** 2))),
+        "rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
+        "servo_sat_fraction": float(servo_sat.mean()) if servo_sat.size else 0.0,
+        "tracking_window_s": [float(t0), float(t1)],
+        "landed_and_disarmed": bool(data.phase[-1] == "disarmed"),
+    }
+
+
+def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airframe: Airframe,
+        autopilot_airframe: Airframe | None = None, controller: ControllerConfig = ControllerConfig(),
+        estimator: str = "truth", seed: int = 0, progress: Callable[[str], None] | None = None,
+        progress_every_s: float = 10.0, max_time_s: float | None = None,
+        command_delay: int = 0) -> FlightResult:
+    """Fly a scenario in one process and return the flight data and metrics.
+
+    ``command_delay`` (0 or 1 controller periods) makes the loop's latency real: the command
+    computed at step k acts during step k + 1.
+    """
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
+    wall0 = time.perf_counter()
+    plant = Plant(plant_airframe, PlantOptions())
+    stack = FlightStack(autopilot_airframe or plant_airframe, controller)
+    dt = 1.0 / controller.rate_hz
+    substeps = int(round(dt / plant.dt))
+    if abs(substeps * plant.dt - dt) > 1e-12:
+        raise ValueError("the physics step must divide the controller period")
+    script = build_script(scenario, plant.q[:3].copy(), params)
+    t_stop = max_time_s if max_time_s is not None else script.t_land + 20.0
+    n_max = int(np.ceil(t_stop / dt)) + 1
+    rows = {k: np.zeros((n_max,) + s) for k, s in dict(
+        t=(), truth=(18,), estimate=(16,), reference=(15,), reference_yaw=(3,), q_ref=(8,),
+        command=(4,), applied=(4,)).items()}
+    phases = np.empty(n_max, dtype=object)
+    next_report = progress_every_s
+    disarmed_at = None
+    events = [(0.0, lambda t: stack.arm(t)),
+              (script.takeoff.t0, lambda t: stack.takeoff(t, script.takeoff.height, script.takeoff.climb_speed,
+                                                          script.takeoff.yaw))]
+    events += [(t_from, lambda t, t_from=t_from, tr=tr: stack.follow(t_from, tr)) for t_from, tr in script.legs]
+    events += [(script.t_land, lambda t: stack.land(t))]
+    k = 0
+    pending = np.zeros(4)
+    for k in range(n_max):
+        t = k * dt
+        while events and events[0][0] <= t + 1e-9:
+            events.pop(0)[1](t)
+        q, qd = plant.q.copy(), plant.qd.copy()
+        cmd = stack.step(t, q, qd)
+        ref = stack.reference or stack.navigator.reference(t)
+        rows["t"][k] = t
+        rows["truth"][k] = plant.state
+        rows["estimate"][k, :8], rows["estimate"][k, 8:] = q, qd
+        rows["reference"][k] = ref.stack().ravel()
+        rows["reference_yaw"][k] = (ref.yaw, ref.yaw_rate, ref.yaw_acc)
+        rows["q_ref"][k] = stack.controller.q_ref
+        rows["command"][k] = cmd
+        if command_delay:
+            cmd, pending = pending, cmd  # what acts now was computed one period ago
+        rows["applied"][k] = plant.applied_inputs(cmd)
+        phases[k] = stack.phase.value
+        plant.step(cmd, substeps)
+        if not np.all(np.isfinite(plant.state)):
+            raise FloatingPointError(f"the plant state diverged at t = {t:.3f} s")
+        if progress and t >= next_report:
+            next_report += progress_every_s
+            rtf = t / max(time.perf_counter() - wall0, 1e-9)
+            progress(f"t = {t:6.1f} s  rtf {rtf:5.0f}x  phase {stack.phase.value:9s} "
+                     f"pos = ({plant.q[0]:+.3f}, {plant.q[1]:+.3f}, {plant.q[2]:+.3f}) m")
+        if not events and stack.phase.value == "disarmed":
+            disarmed_at = disarmed_at if disarmed_at is not None else t
+            if t - disarmed_at >= 0.5:
+                break
+    n = k + 1
+    data = FlightData(**{key: v[:n] for key, v in rows.items()}, phase=phases[:n].astype(str),
+                      tracking=script.tracking)
+    wall = time.perf_counter() - wall0
+    out = {"scenario": scenario, "seed": seed, "estimator": estimator,
+           "feedforward": controller.feedforward, "sim_time_s": float(data.t[-1] + dt),
+           "wall_time_s": wall, "rtf": float((data.t[-1] + dt) / wall)}
+    out.update(metrics(data, plant_airframe))
+    return FlightResult(data, out)

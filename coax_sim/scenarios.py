@@ -1,0 +1,59 @@
+"""The paper's scenarios as flight scripts: when to arm, take off, what to follow, when to land,
+and which time window counts as tracking (for the error metrics). Times in s, W z-up."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from autopilot.trajectories import Helix, Hover, Square, Takeoff, Trajectory
+
+SCENARIOS = ("takeoff", "hover", "helix", "square")
+T_TAKEOFF = 1.0  # s: arm at 0, take off at 1
+
+
+@dataclass(frozen=True)
+class ScenarioParams:
+    """Parameters of all scenarios (each uses its own); defaults reproduce the paper."""
+    height: float = 2.0  # takeoff / hover / helix start / square altitude, m above the ground
+    climb_speed: float = 0.5  # m/s
+    hover_time: float = 20.0  # hover: time held after the takeoff, s
+    radius: float = 2.0  # helix, m
+    period: float = 20.0  # helix, s per turn
+    climb_rate: float = 0.1  # helix, m/s
+    t_start: float = 15.0  # helix/square: start of the path, s
+    t_end: float = 60.0  # helix: end of the circle (then a smooth ramp-out), s
+    side: float = 4.0  # square, m
+    speed: float = 0.5  # square, m/s
+    settle: float = 5.0  # takeoff/hover: tracking counts this long after reaching the height, s
+    yaw: float = 0.0  # heading of the whole flight, rad (paper frame: 0 = body x east)
+
+
+@dataclass(frozen=True)
+class Script:
+    takeoff: Takeoff
+    legs: list[tuple[float, Trajectory]] = field(default_factory=list)
+    t_land: float = 0.0
+    tracking: tuple[float, float] = (0.0, 0.0)
+
+
+def build_script(name: str, ground_pos: np.ndarray, p: ScenarioParams = ScenarioParams()) -> Script:
+    """The flight script of a scenario for a vehicle resting at ground_pos (m, W)."""
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
+    takeoff = Takeoff(ground_pos, p.height, p.climb_speed, p.yaw, t0=T_TAKEOFF)
+    top = ground_pos + np.array([0.0, 0.0, p.height])
+    if name in ("takeoff", "hover"):
+        hold = 5.0 if name == "takeoff" else p.hover_time
+        t_land = takeoff.duration + hold
+        start = T_TAKEOFF if name == "takeoff" else takeoff.duration + p.settle
+        return Script(takeoff, [(takeoff.duration, Hover(top, p.yaw))], t_land, (start, t_land))
+    if name == "helix":
+        helix = Helix(radius=p.radius, period=p.period, climb_rate=p.climb_rate, t_start=p.t_start,
+                      start_pos=top, yaw=p.yaw, t_end=p.t_end)
+        return Script(takeoff, [(takeoff.duration, helix)], helix.duration + 2.0,
+                      (helix.tracking_start, helix.duration))
+    square = Square(side=p.side, altitude=top[2], speed=p.speed, start=(top[0], top[1]), t_start=p.t_start,
+                    yaw=p.yaw)
+    return Script(takeoff, [(takeoff.duration, square)], square.duration + 2.0,
+                  (square.tracking_start, square.duration))

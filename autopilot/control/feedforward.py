@@ -42,11 +42,12 @@ def feedforward_into(derivs, yaw3, c, servo_map, enabled, q, qd, u):
     n = math.sqrt(fx * fx + fy * fy + fz * fz)
     zx, zy, zz = fx / n, fy / n, fz / n
     cy, sy = math.cos(yaw3[0]), math.sin(yaw3[0])
-    # y = z x x_c normalised, x = y x z (x_c = [cos yaw, sin yaw, 0])
-    yx, yy, yz = -zz * sy, zz * cy, zx * sy - zy * cy
-    ny = math.sqrt(yx * yx + yy * yy + yz * yz)
-    yx, yy, yz = yx / ny, yy / ny, yz / ny
-    xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
+    # ZYX: body x lies in the vertical plane of the heading, x = y_c x z normalised with
+    # y_c = [-sin yaw, cos yaw, 0]; then y = z x x.
+    xx, xy, xz = cy * zz, sy * zz, -sy * zy - cy * zx
+    nx = math.sqrt(xx * xx + xy * xy + xz * xz)
+    xx, xy, xz = xx / nx, xy / nx, xz / nx
+    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
     phi = math.atan2(yz, zz)
     theta = math.asin(-xz)
     q[3], q[4] = phi, theta

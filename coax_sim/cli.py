@@ -31,6 +31,7 @@ def _add_fly(sub) -> None:
     p.add_argument("--no-integral", action="store_true", help="no integral action on position")
     p.add_argument("--delay-samples", type=int, choices=(0, 1), default=0,
                    help="design for this many samples of command latency")
+    p.add_argument("--plot", action="store_true", help="write the flight's figures (PNG) into DIR")
     defaults = ScenarioParams()
     for f in dataclasses.fields(ScenarioParams):
         p.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(defaults, f.name),
@@ -60,6 +61,10 @@ def _fly(args: argparse.Namespace) -> int:
           f"position error rms {m['rms_pos_err_m'] * 1e3:.2f} mm, max {m['max_pos_err_m'] * 1e3:.2f} mm; "
           f"attitude rms {m['rms_att_err_deg']:.3f} deg; servo saturation {m['servo_sat_fraction']:.3f}")
     print(f"wrote {out / 'metrics.json'} and {out / 'flight.npz'}")
+    if args.plot:
+        from .plots import load, plot_flight
+        for path in plot_flight(load(out / "flight.npz"), plant_af, out):
+            print(f"wrote {path}")
     return 0
 
 

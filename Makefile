@@ -1,0 +1,25 @@
+# Everything a fresh machine needs: `make demo` (a demo flight with figures) and `make test`.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test bench setup
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/coax-sim fly helix --out runs/demo-helix --plot
+	$(BIN)/coax-sim fly square --out runs/demo-square --plot
+
+test: $(STAMP)
+	$(BIN)/python -m pytest tests
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/plant_step.py
+	$(BIN)/python benchmarks/flight_rtf.py

@@ -1,7 +1,8 @@
-"""Flat-output reference sample and the interface every trajectory provides."""
+"""Flat-output reference samples and the interfaces trajectories provide."""
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -40,6 +41,48 @@ class FlatOutput:
         return np.stack([self.pos, self.vel, self.acc, self.jerk, self.snap])
 
 
+@dataclass(frozen=True)
+class FlatSamples:
+    """n reference samples, the vectorized counterpart of FlatOutput (same frame and units).
+
+    derivs: (n, 5, 3) [pos, vel, acc, jerk, snap] per sample (m, m/s, ..., m/s^4).
+    yaw: (n, 3) [yaw, yaw_rate, yaw_acc] per sample (rad, rad/s, rad/s^2); anything
+        that broadcasts to it is accepted, e.g. (yaw, 0, 0) for a constant heading.
+    Both are stored as read-only arrays, so the views handed out by `at` cannot
+    alter the samples.
+    """
+
+    derivs: np.ndarray
+    yaw: ArrayLike = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        derivs = np.asarray(self.derivs, dtype=float).view()  # locking a view leaves the caller's array writable
+        if derivs.ndim != 3 or derivs.shape[1:] != (5, 3):
+            raise ValueError(f"derivs must have shape (n, 5, 3), got {derivs.shape}")
+        yaw = np.empty((len(derivs), 3))
+        yaw[:] = self.yaw  # a copy, broadcast from e.g. (yaw, 0, 0)
+        for name, value in (("derivs", derivs), ("yaw", yaw)):
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+
+    def __len__(self) -> int:
+        """Number of samples n."""
+        return len(self.derivs)
+
+    def at(self, i: int) -> FlatOutput:
+        """Sample i as a FlatOutput whose pos..snap are read-only views into derivs (about 1 us).
+
+        Fills the instance dict directly: the frozen __init__ (one object.__setattr__
+        per field) would double the cost, and FlatOutput has no __post_init__ to skip.
+        """
+        rows = self.derivs[i]
+        yaw, yaw_rate, yaw_acc = self.yaw[i].tolist()
+        out = object.__new__(FlatOutput)
+        out.__dict__.update(pos=rows[0], vel=rows[1], acc=rows[2], jerk=rows[3], snap=rows[4],
+                            yaw=yaw, yaw_rate=yaw_rate, yaw_acc=yaw_acc)
+        return out
+
+
 class Trajectory(Protocol):
     """Interface of a reference trajectory (times in s, from the simulation's t = 0)."""
 
@@ -53,6 +96,22 @@ class Trajectory(Protocol):
 
     def update(self, t: float) -> FlatOutput:
         """Reference at time t (s); defined for any t."""
+
+
+class TimeTrajectory(ABC):
+    """Base of the trajectories that depend on time only (all but WaypointFollower).
+
+    Subclasses implement the vectorized `sample`; `update` is its one-sample case,
+    so both run the same code and return the same values.
+    """
+
+    @abstractmethod
+    def sample(self, ts: ArrayLike) -> FlatSamples:
+        """References at the times ts (s), shape (n,)."""
+
+    def update(self, t: float) -> FlatOutput:
+        """Reference at time t (s): sample([t]).at(0)."""
+        return self.sample(np.array([t], dtype=float)).at(0)
 
 
 def as_vec3(value: ArrayLike, name: str = "vector") -> np.ndarray:

@@ -8,12 +8,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .flat_output import FlatOutput, as_vec3
+from .flat_output import FlatSamples, TimeTrajectory, as_vec3
 from .profiles import ramped_progress
 
 
 @dataclass(frozen=True, eq=False)
-class Helix:
+class Helix(TimeTrajectory):
     """Hover at start_pos, fly an ascending counter-clockwise circle, hover again.
 
     Angle and height are theta0 + omega * u(t) and z0 + climb_rate * u(t), with
@@ -86,24 +86,25 @@ class Helix:
         """Start of the circle, t_start (s)."""
         return self.t_start
 
-    def update(self, t: float) -> FlatOutput:
-        """Reference at time t (s)."""
-        u = ramped_progress(t, self.t_start, self.t_end, self.ramp_time)
+    def sample(self, ts: ArrayLike) -> FlatSamples:
+        """References at the times ts (s), shape (n,)."""
+        u = ramped_progress(ts, self.t_start, self.t_end, self.ramp_time)
         theta = self.omega * u
         theta[0] += self.theta0
         rim = self.radius * _exp_i_derivatives(theta)
-        derivs = np.column_stack([rim.real, rim.imag, self.climb_rate * u])
-        derivs[0] += self.center
-        return FlatOutput.from_stack(derivs, (self.yaw, 0.0, 0.0))
+        derivs = np.array([rim.real, rim.imag, self.climb_rate * u]).T  # (3, 5, n) -> (n, 5, 3)
+        derivs[:, 0] += self.center
+        return FlatSamples(derivs, (self.yaw, 0.0, 0.0))
 
 
 def _exp_i_derivatives(theta: np.ndarray) -> np.ndarray:
-    """Time derivatives 0..4 of exp(i theta(t)) from those of theta, (5,) complex.
+    """Time derivatives 0..4 of exp(i theta(t)) from those of theta, (5, n) -> (5, n) complex.
 
-    Leibniz on q' = i theta' q: q^(n+1) = i sum_k C(n, k) theta^(k+1) q^(n-k).
+    Leibniz on q' = i theta' q: q^(n+1) = sum_k C(n, k) w_k q^(n-k), w_k = i theta^(k+1).
     """
-    q = np.zeros(5, dtype=complex)
+    w = 1j * theta[1:]
+    q = np.empty(theta.shape, dtype=complex)
     q[0] = np.exp(1j * theta[0])
     for n in range(4):
-        q[n + 1] = 1j * sum(math.comb(n, k) * theta[k + 1] * q[n - k] for k in range(n + 1))
+        q[n + 1] = sum(math.comb(n, k) * w[k] * q[n - k] for k in range(n + 1))
     return q

@@ -8,11 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .flat_output import FlatOutput, as_vec3
+from .flat_output import FlatSamples, TimeTrajectory, as_vec3
 
 
 @dataclass(frozen=True, eq=False)
-class Hover:
+class Hover(TimeTrajectory):
     """Hold pos (3,) (m, world) at constant yaw (rad) for all t."""
 
     pos: ArrayLike
@@ -31,6 +31,8 @@ class Hover:
         """Tracked from t = 0."""
         return 0.0
 
-    def update(self, t: float) -> FlatOutput:
-        """Reference at time t (s): pos with zero derivatives."""
-        return FlatOutput.from_stack(np.vstack([self.pos, np.zeros((4, 3))]), (self.yaw, 0.0, 0.0))
+    def sample(self, ts: ArrayLike) -> FlatSamples:
+        """References at the times ts (s), shape (n,): pos with zero derivatives."""
+        derivs = np.zeros((len(ts), 5, 3))
+        derivs[:, 0] = self.pos
+        return FlatSamples(derivs, (self.yaw, 0.0, 0.0))

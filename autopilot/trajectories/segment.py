@@ -7,12 +7,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .flat_output import FlatOutput, as_vec3
+from .flat_output import FlatSamples, TimeTrajectory, as_vec3
 from .profiles import PEAK_RATE, ramped_progress
 
 
 @dataclass(frozen=True, eq=False)
-class Segment:
+class Segment(TimeTrajectory):
     """Straight move from p0 to p1 (m, world) starting at rest at t0 (s), ending at rest.
 
     The speed along the line is a smooth plateau (see `ramped_progress`): it
@@ -51,18 +51,20 @@ class Segment:
         for name, value in derived.items():
             object.__setattr__(self, name, value)
 
-    def update(self, t: float) -> FlatOutput:
-        """Reference at time t (s)."""
-        frac = self._fraction(t)
-        derivs = np.outer(frac, self.p1 - self.p0)
-        derivs[0] += self.p0
-        yaw = (self.yaw1 - self.yaw0) * frac[:3]
-        yaw[0] += self.yaw0
-        return FlatOutput.from_stack(derivs, yaw)
+    def sample(self, ts: ArrayLike) -> FlatSamples:
+        """References at the times ts (s), shape (n,)."""
+        frac = self._fraction(np.asarray(ts, dtype=float)).T
+        derivs = frac[:, :, None] * (self.p1 - self.p0)
+        derivs[:, 0] += self.p0
+        yaw = (self.yaw1 - self.yaw0) * frac[:, :3]
+        yaw[:, 0] += self.yaw0
+        return FlatSamples(derivs, yaw)
 
-    def _fraction(self, t: float) -> np.ndarray:
-        """Travelled fraction of the length and its first four time derivatives, (5,)."""
+    def _fraction(self, ts: np.ndarray) -> np.ndarray:
+        """Travelled fraction of the length and its first four time derivatives at ts (s), (5, n)."""
         if self.length == 0.0:
-            return np.array([float(t >= self.t0), 0.0, 0.0, 0.0, 0.0])
+            frac = np.zeros((5, len(ts)))
+            frac[0] = ts >= self.t0
+            return frac
         t_off = self.t_end - self.ramp_time
-        return ramped_progress(t, self.t0, t_off, self.ramp_time) * (self.cruise_speed / self.length)
+        return ramped_progress(ts, self.t0, t_off, self.ramp_time) * (self.cruise_speed / self.length)

@@ -2,20 +2,19 @@
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .flat_output import FlatOutput
+from .flat_output import FlatSamples, TimeTrajectory
 from .segment import Segment
 
 _UNIT_SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0]])
 
 
 @dataclass(frozen=True, eq=False)
-class Square:
+class Square(TimeTrajectory):
     """Counter-clockwise square (+x, +y, -x, -y legs) from and back to the corner `start`.
 
     Each leg is a rest-to-rest `Segment` (speed <= speed, acceleration <= accel),
@@ -67,7 +66,13 @@ class Square:
         """Start of the first leg, t_start (s)."""
         return self.t_start
 
-    def update(self, t: float) -> FlatOutput:
-        """Reference at time t (s)."""
-        index = bisect_right([leg.t0 for leg in self.segments], t) - 1
-        return self.segments[max(index, 0)].update(t)
+    def sample(self, ts: ArrayLike) -> FlatSamples:
+        """References at the times ts (s), shape (n,), each from the last leg started by then."""
+        ts = np.asarray(ts, dtype=float)
+        legs = np.maximum(np.searchsorted([leg.t0 for leg in self.segments], ts, side="right") - 1, 0)
+        derivs, yaw = np.empty((len(ts), 5, 3)), np.empty((len(ts), 3))
+        for index in np.unique(legs):
+            mask = legs == index
+            part = self.segments[index].sample(ts[mask])
+            derivs[mask], yaw[mask] = part.derivs, part.yaw
+        return FlatSamples(derivs, yaw)

@@ -6,12 +6,12 @@ from dataclasses import dataclass, field
 
 from numpy.typing import ArrayLike
 
-from .flat_output import FlatOutput, as_vec3
+from .flat_output import FlatSamples, TimeTrajectory, as_vec3
 from .segment import Segment
 
 
 @dataclass(frozen=True, eq=False)
-class Takeoff:
+class Takeoff(TimeTrajectory):
     """Smooth climb from start_pos (on the ground) to start_pos + [0, 0, height], then hold.
 
     The climb starts at t0 (s); vertical speed <= climb_speed (m/s), reached if
@@ -44,6 +44,6 @@ class Takeoff:
         """Start of the climb, t0 (s)."""
         return self.t0
 
-    def update(self, t: float) -> FlatOutput:
-        """Reference at time t (s)."""
-        return self.segment.update(t)
+    def sample(self, ts: ArrayLike) -> FlatSamples:
+        """References at the times ts (s), shape (n,)."""
+        return self.segment.sample(ts)

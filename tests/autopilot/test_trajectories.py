@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import pytest
@@ -12,8 +12,10 @@ import pytest
 from autopilot.trajectories import (
     PEAK_RATE,
     FlatOutput,
+    FlatSamples,
     Helix,
     Hover,
+    Sampled,
     Segment,
     Square,
     Takeoff,
@@ -463,3 +465,67 @@ def test_follower_rejects_bad_arguments():
         WaypointFollower([(0, 0, 1)], speed=1.0, acceptance_radius=0.1, hold_times=[1.0, 2.0])
     with pytest.raises(ValueError):
         WaypointFollower([(0, 0, 1)], speed=0.0, acceptance_radius=0.1)
+
+
+# ------------------------------------------------------ vectorized sampling
+
+SEGMENT = Segment([0.0, 1.0, 2.0], [3.0, -1.0, 2.5], t0=1.0, speed=0.7, accel=0.4, yaw0=0.2, yaw1=-1.0)
+SEGMENT_SHORT = Segment([0.0, 0.0, 0.0], [0.05, 0.0, 0.0], t0=0.5, speed=1.0, accel=0.5)
+SEGMENT_ZERO = Segment([1.0, 2.0, 3.0], [1.0, 2.0, 3.0], t0=4.0, speed=1.0, accel=1.0, yaw1=0.5)
+SAMPLED_CASES = {name: case for name, case in CASES.items() if name != "follower"} | {
+    name: Case(lambda seg=seg: seg, lambda seg=seg: segment_breaks(seg))
+    for name, seg in (("segment", SEGMENT), ("segment_short", SEGMENT_SHORT), ("segment_zero", SEGMENT_ZERO))
+}
+
+
+def assert_same_outputs(got: FlatOutput, want: FlatOutput, atol: float = 0.0) -> None:
+    np.testing.assert_allclose(got.stack(), want.stack(), rtol=0, atol=atol)
+    np.testing.assert_allclose(yaw_stack(got), yaw_stack(want), rtol=0, atol=atol)
+
+
+@pytest.mark.parametrize("name", SAMPLED_CASES)
+def test_sample_matches_update(name):
+    case = SAMPLED_CASES[name]
+    traj, ts = case.make(), np.array(sample_times(case.breaks()))  # includes each break and +-1 ms
+    samples = traj.sample(ts)
+    assert samples.derivs.shape == (len(ts), 5, 3) and samples.yaw.shape == (len(ts), 3) and len(samples) == len(ts)
+    for i, t in enumerate(ts):
+        assert_same_outputs(samples.at(i), traj.update(t), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", SAMPLED_CASES)
+def test_sampled_equals_update_on_grid(name):
+    case = SAMPLED_CASES[name]
+    traj, breaks = case.make(), case.breaks()
+    dt, t0 = 0.03, min(breaks) - 1.0
+    steps = [*range(int((max(breaks) + 1.0 - t0) / dt)), 5, 3, 40]  # ends by jumping back
+    want = {k: traj.update(t0 + k * dt) for k in steps}
+    for chunk in (1, 7, None, 10_000):
+        grid = Sampled(traj, dt, t0=t0, chunk=chunk)
+        for k in steps:
+            assert grid.time(k) == t0 + k * dt
+            assert_same_outputs(grid.at(k), want[k])  # bit for bit
+
+
+def test_flat_samples_at_and_validation():
+    derivs = np.arange(30.0).reshape(2, 5, 3)
+    samples = FlatSamples(derivs, (0.5, 0.0, 0.0))
+    out = samples.at(1)
+    assert vars(out).keys() == {f.name for f in fields(FlatOutput)}
+    assert_same_outputs(out, FlatOutput.from_stack(derivs[1], (0.5, 0.0, 0.0)))
+    np.testing.assert_array_equal(samples.yaw, [[0.5, 0.0, 0.0]] * 2)
+    with pytest.raises(ValueError):
+        out.pos[0] = 1.0  # views into the read-only samples
+    derivs[0, 0, 0] = -1.0  # the caller's array stays writable
+    with pytest.raises(ValueError):
+        FlatSamples(np.zeros((2, 4, 3)))
+
+
+def test_profiles_broadcast_over_arrays():
+    """Array arguments give the scalar results, derivative order first: shape (5, *t.shape)."""
+    taus = np.linspace(-0.5, 1.5, 21).reshape(3, 7)
+    want = np.moveaxis([[smooth_step(tau) for tau in row] for row in taus], -1, 0)
+    np.testing.assert_array_equal(smooth_step(taus), want)
+    ts = np.linspace(0.0, 10.0, 12).reshape(4, 3)
+    want = np.moveaxis([[ramped_progress(t, 2.0, 6.0, 1.5) for t in row] for row in ts], -1, 0)
+    np.testing.assert_array_equal(ramped_progress(ts, 2.0, 6.0, 1.5), want)

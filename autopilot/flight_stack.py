@@ -25,7 +25,7 @@ class FlightStack:
         self.airframe = airframe
         self.controller = LqrController(airframe, controller)
         self.commander = Commander(airframe.rest_height, commander)
-        self.navigator = Navigator()
+        self.navigator = Navigator(dt=self.controller.dt)
         self.q = np.zeros(8)
         self.qd = np.zeros(8)
         self.t = 0.0

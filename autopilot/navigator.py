@@ -2,7 +2,8 @@
 
 A plan is a list of legs (t_from, trajectory); at time t the last leg with t_from <= t gives
 the reference. Every trajectory holds its end state, so consecutive legs that start where
-the previous one rests join smoothly.
+the previous one rests join smoothly. With a step ``dt``, time-only legs are evaluated in
+chunks on the grid k * dt (``Sampled``: the same values as ``update``, ~50x cheaper).
 """
 from __future__ import annotations
 
@@ -10,15 +11,17 @@ import bisect
 
 import numpy as np
 
-from autopilot.trajectories import FlatOutput, Hover, Segment, Trajectory
+from autopilot.trajectories import FlatOutput, Hover, Sampled, Segment, TimeTrajectory, Trajectory
 
 
 class Navigator:
     """The active reference (W z-up, SI) built from a list of legs."""
 
-    def __init__(self, legs: list[tuple[float, Trajectory]] | None = None):
+    def __init__(self, legs: list[tuple[float, Trajectory]] | None = None, dt: float | None = None):
+        self.dt = dt
         self._starts: list[float] = []
         self._legs: list[Trajectory] = []
+        self._sampled: list[Sampled | None] = []
         for t_from, traj in legs or []:
             self.append(t_from, traj)
 
@@ -28,20 +31,31 @@ class Navigator:
             raise ValueError("legs must be appended in time order")
         self._starts.append(float(t_from))
         self._legs.append(traj)
+        grid = self.dt is not None and isinstance(traj, TimeTrajectory)
+        self._sampled.append(Sampled(traj, self.dt) if grid else None)
 
     def truncate(self, t: float) -> None:
         """Drop the legs that start after t (before a new leg takes over at t)."""
         i = bisect.bisect_right(self._starts, t)
-        del self._starts[i:], self._legs[i:]
+        del self._starts[i:], self._legs[i:], self._sampled[i:]
 
-    def active(self, t: float) -> Trajectory:
+    def _index(self, t: float) -> int:
         i = bisect.bisect_right(self._starts, t) - 1
         if i < 0:
             raise ValueError(f"no leg active at t = {t}")
-        return self._legs[i]
+        return i
+
+    def active(self, t: float) -> Trajectory:
+        return self._legs[self._index(t)]
 
     def reference(self, t: float) -> FlatOutput:
-        return self.active(t).update(t)
+        i = self._index(t)
+        sampled = self._sampled[i]
+        if sampled is not None:
+            k = round(t / self.dt)
+            if sampled.time(k) == t:
+                return sampled.at(k)
+        return self._legs[i].update(t)
 
     @property
     def end_time(self) -> float:

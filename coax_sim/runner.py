@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from autopilot.control.design import ControllerConfig
 from autopilot.flight_stack import FlightStack
 from coax_model.airframe import Airframe
-from coax_model.kinematics import rotation_zyx
 from sitl.plant import Plant, PlantOptions
 
 from .scenarios import ScenarioParams, build_script
@@ -46,31 +46,33 @@ class FlightResult:
     metrics: dict = field(default_factory=dict)
 
 
-def attitude_error_deg(q_true: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+def attitude_error_deg(euler_true: np.ndarray, euler_ref: np.ndarray) -> np.ndarray:
     """Angle (deg) of R_ref^T R_true per row, from ZYX Euler angles (n, 3)."""
-    out = np.empty(len(q_true))
-    for i, (a, b) in enumerate(zip(q_true, q_ref)):
-        R = rotation_zyx(*b).T @ rotation_zyx(*a)
-        out[i] = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)))
-    return out
+    R_true = Rotation.from_euler("ZYX", euler_true[:, ::-1])
+    R_ref = Rotation.from_euler("ZYX", euler_ref[:, ::-1])
+    return np.degrees((R_ref.inv() * R_true).magnitude())
 
 
 def metrics(data: FlightData, airframe: Airframe) -> dict:
     """Tracking metrics over the tracking window: TRUE position against the reference path."""
     t0, t1 = data.tracking
     m = (data.t >= t0) & (data.t <= t1)
-    err = np.linalg.norm(data.truth[m, :3] - data.reference[m, :3], axis=1)
-    att = attitude_error_deg(data.truth[m, 3:6], data.q_ref[m, 3:6])
     armed = data.phase != "disarmed"
     servo_sat = np.any(np.abs(data.command[armed, :2]) >= airframe.servo.tau_max * (1 - 1e-9), axis=1)
+    out = {"servo_sat_fraction": float(servo_sat.mean()) if servo_sat.size else 0.0,
+           "tracking_window_s": [float(t0), float(t1)],
+           "landed_and_disarmed": bool(data.phase[-1] == "disarmed")}
+    if not m.any():  # the flight ended before its tracking window
+        return {**out, "rms_pos_err_m": None, "max_pos_err_m": None, "rms_alt_err_m": None,
+                "rms_att_err_deg": None}
+    err = np.linalg.norm(data.truth[m, :3] - data.reference[m, :3], axis=1)
+    att = attitude_error_deg(data.truth[m, 3:6], data.q_ref[m, 3:6])
     return {
         "rms_pos_err_m": float(np.sqrt(np.mean(err**2))),
         "max_pos_err_m": float(err.max()),
         "rms_alt_err_m": float(np.sqrt(np.mean((data.truth[m, 2] - data.reference[m, 2]) ** 2))),
         "rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
-        "servo_sat_fraction": float(servo_sat.mean()) if servo_sat.size else 0.0,
-        "tracking_window_s": [float(t0), float(t1)],
-        "landed_and_disarmed": bool(data.phase[-1] == "disarmed"),
+        **out,
     }
 
 
@@ -120,7 +122,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         rows["truth"][k] = plant.state
         rows["estimate"][k, :8], rows["estimate"][k, 8:] = q, qd
         rows["reference"][k] = ref.stack().ravel()
-        rows["reference_yaw"][k] = (ref.yaw, ref.yaw_rate, ref.yaw_acc)
+        rows["reference_yaw"][k] = ref.yaw3()
         rows["q_ref"][k] = stack.controller.q_ref
         rows["command"][k] = cmd
         if command_delay:

@@ -121,5 +121,4 @@ class LqrController:
 
     def update(self, q: np.ndarray, qd: np.ndarray, flat: FlatOutput, integrate: bool = True) -> np.ndarray:
         """One control step from a FlatOutput reference."""
-        yaw3 = np.array([flat.yaw, flat.yaw_rate, flat.yaw_acc])
-        return self.update_arrays(q, qd, flat.stack(), yaw3, integrate)
+        return self.update_arrays(q, qd, flat.stack(), flat.yaw3(), integrate)

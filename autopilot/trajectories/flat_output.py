@@ -37,8 +37,14 @@ class FlatOutput:
         return cls(*rows, *(float(y) for y in np.asarray(yaw, dtype=float)))
 
     def stack(self) -> np.ndarray:
-        """(5, 3) array [pos, vel, acc, jerk, snap]."""
-        return np.stack([self.pos, self.vel, self.acc, self.jerk, self.snap])
+        """(5, 3) array [pos, vel, acc, jerk, snap] (a read-only view when from FlatSamples)."""
+        rows = self.__dict__.get("_rows")
+        return rows if rows is not None else np.stack([self.pos, self.vel, self.acc, self.jerk, self.snap])
+
+    def yaw3(self) -> np.ndarray:
+        """(3,) array [yaw, yaw_rate, yaw_acc] (a read-only view when from FlatSamples)."""
+        yaw = self.__dict__.get("_yaw3")
+        return yaw if yaw is not None else np.array([self.yaw, self.yaw_rate, self.yaw_acc])
 
 
 @dataclass(frozen=True)
@@ -74,12 +80,14 @@ class FlatSamples:
 
         Fills the instance dict directly: the frozen __init__ (one object.__setattr__
         per field) would double the cost, and FlatOutput has no __post_init__ to skip.
+        The (5, 3) and (3,) rows are kept too, so stack() and yaw3() need no copy.
         """
         rows = self.derivs[i]
-        yaw, yaw_rate, yaw_acc = self.yaw[i].tolist()
+        yaw3 = self.yaw[i]
+        yaw, yaw_rate, yaw_acc = yaw3.tolist()
         out = object.__new__(FlatOutput)
         out.__dict__.update(pos=rows[0], vel=rows[1], acc=rows[2], jerk=rows[3], snap=rows[4],
-                            yaw=yaw, yaw_rate=yaw_rate, yaw_acc=yaw_acc)
+                            yaw=yaw, yaw_rate=yaw_rate, yaw_acc=yaw_acc, _rows=rows, _yaw3=yaw3)
         return out
 
 

@@ -511,8 +511,10 @@ def test_flat_samples_at_and_validation():
     derivs = np.arange(30.0).reshape(2, 5, 3)
     samples = FlatSamples(derivs, (0.5, 0.0, 0.0))
     out = samples.at(1)
-    assert vars(out).keys() == {f.name for f in fields(FlatOutput)}
+    assert vars(out).keys() == {f.name for f in fields(FlatOutput)} | {"_rows", "_yaw3"}
     assert_same_outputs(out, FlatOutput.from_stack(derivs[1], (0.5, 0.0, 0.0)))
+    np.testing.assert_array_equal(out.stack(), derivs[1])  # the cached row is the sample
+    np.testing.assert_array_equal(out.yaw3(), [0.5, 0.0, 0.0])
     np.testing.assert_array_equal(samples.yaw, [[0.5, 0.0, 0.0]] * 2)
     with pytest.raises(ValueError):
         out.pos[0] = 1.0  # views into the read-only samples

@@ -1,7 +1,9 @@
-"""The flight stack core: commander + navigator + controller, stepped at the controller rate.
+"""The flight stack core: estimator + commander + navigator + controller, stepped at the
+controller rate.
 
-No sockets, no clocks: the in-process runner and the MAVLink adapter both call ``step`` with
-the simulation time and the vehicle state (paper frames: q, qd as in ``coax_model.derive``).
+No sockets, no clocks: the in-process runner and the MAVLink adapter both feed it (sensor
+samples with ``handle``, or the true state with ``set_truth``) and call ``step`` with the
+simulation time. States are in the paper's frames (q, qd as in ``coax_model.derive``).
 """
 from __future__ import annotations
 
@@ -12,8 +14,11 @@ from autopilot.control.design import ControllerConfig
 from autopilot.control.lqr import LqrController
 from autopilot.navigator import Navigator
 from autopilot.trajectories import FlatOutput, Segment, Takeoff, Trajectory
+from autopilot.state_estimate import EkfStateSource
 from coax_model.airframe import Airframe
+from coax_model.frames import Home
 
+ESTIMATORS = ("truth", "ekf")
 INTEGRATE_ABOVE_M = 0.2  # the integrator runs only this far above the ground (no windup on it)
 
 
@@ -21,9 +26,14 @@ class FlightStack:
     """One vehicle's flight logic. Commands are [tau_p, tau_r, w1, w2] (N m, N m, rad/s)."""
 
     def __init__(self, airframe: Airframe, controller: ControllerConfig = ControllerConfig(),
-                 commander: CommanderConfig = CommanderConfig()):
+                 commander: CommanderConfig = CommanderConfig(), estimator: str = "truth",
+                 home: Home = Home()):
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
         self.airframe = airframe
         self.controller = LqrController(airframe, controller)
+        d = self.controller.design
+        self.estimator = EkfStateSource(airframe, d.A, d.B, home) if estimator == "ekf" else None
         self.commander = Commander(airframe.rest_height, commander)
         self.navigator = Navigator(dt=self.controller.dt)
         self.q = np.zeros(8)
@@ -35,7 +45,19 @@ class FlightStack:
     def phase(self) -> Phase:
         return self.commander.phase
 
+    def set_truth(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """The true state (``--estimator truth``)."""
+        self.q, self.qd = q, qd
+
+    def handle(self, sample) -> None:
+        """A sensor sample (``--estimator ekf``)."""
+        self.estimator.handle(sample)
+
     def arm(self, t: float) -> tuple[bool, str]:
+        if self.estimator is not None:
+            if not self.estimator.ready:
+                return False, "estimator not ready (aligning or a sensor unhealthy)"
+            self.q, self.qd = self.estimator.state()
         on_ground = self.commander.on_ground(self.q[2], float(np.linalg.norm(self.qd[:3])))
         ok, why = self.commander.arm(t, on_ground)
         if ok:
@@ -70,16 +92,26 @@ class FlightStack:
     def hold(self, t: float) -> None:
         self.navigator.hold(t, self.navigator.reference(t).pos, self.navigator.reference(t).yaw)
 
-    def step(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Command for the sample period starting at t, given the state estimate (q, qd)."""
-        self.t, self.q, self.qd = t, q, qd
+    def step(self, t: float) -> np.ndarray:
+        """Command for the sample period starting at t, from the current state estimate."""
+        self.t = t
+        if self.estimator is not None and self.estimator.ekf.aligned:
+            self.q, self.qd = self.estimator.state()
+        q, qd = self.q, self.qd
         if not self.commander.armed:
-            return np.zeros(4)
+            self.reference = None
+            return self._commanded(np.zeros(4))
         ref = self.reference = self.navigator.reference(t)
         integrate = (self.commander.phase is Phase.FLYING
                      and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)
         u = self.controller.update(q, qd, ref, integrate)
         self.commander.update(t, q[2], float(np.linalg.norm(qd[:3])))
-        if self.commander.touched_down:
+        if self.commander.touched_down or not self.commander.armed:
             u[:] = 0.0  # spool down on the ground until the auto-disarm
-        return u if self.commander.armed else np.zeros(4)
+        return self._commanded(u)
+
+    def _commanded(self, u: np.ndarray) -> np.ndarray:
+        """Tell the hinge observer which servo torques act until the next step."""
+        if self.estimator is not None:
+            self.estimator.torques = u[:2].copy()
+        return u

@@ -10,7 +10,10 @@ from pathlib import Path
 from autopilot.control.design import ControllerConfig
 from coax_model.airframe import AirframeError, load_airframe
 
-from .runner import ESTIMATORS, fly
+from autopilot.flight_stack import ESTIMATORS
+from coax_model.airframes.presets import PRESETS
+
+from .runner import fly
 from .scenarios import SCENARIOS, ScenarioParams
 
 
@@ -19,7 +22,10 @@ def _add_fly(sub) -> None:
                        description="Fly one of the paper's scenarios and write DIR/metrics.json "
                                    "and DIR/flight.npz (time series).")
     p.add_argument("scenario", choices=SCENARIOS)
-    p.add_argument("--estimator", choices=ESTIMATORS, default="truth")
+    p.add_argument("--estimator", choices=ESTIMATORS, default="truth",
+                   help="truth: the controller sees the true state; ekf: sensors, noise and the EKF")
+    p.add_argument("--sensor-preset", choices=tuple(PRESETS), default="paper",
+                   help="sensor noise (paper: white GPS noise; px4-gazebo: plus correlated GPS error)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", metavar="DIR", default=None, help="output folder (default runs/SCENARIO)")
     p.add_argument("--airframe", metavar="F", help="the simulated vehicle (default: the paper's)")
@@ -53,7 +59,8 @@ def _fly(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}) -> {out}")
     result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
-                 controller=ctl, estimator=args.estimator, seed=args.seed, progress=print)
+                 controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,
+                 seed=args.seed, progress=print)
     result.data.save(out / "flight.npz")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     m = result.metrics

@@ -13,13 +13,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from autopilot.control.design import ControllerConfig
-from autopilot.flight_stack import FlightStack
+from autopilot.flight_stack import ESTIMATORS, FlightStack
 from coax_model.airframe import Airframe
+from coax_model.airframes.presets import sensor_config
 from sitl.plant import Plant, PlantOptions
+from sitl.sensors import SensorSuite, truth_from_plant
 
 from .scenarios import ScenarioParams, build_script
 
-ESTIMATORS = ("truth",)
 
 
 @dataclass
@@ -78,7 +79,8 @@ def metrics(data: FlightData, airframe: Airframe) -> dict:
 
 def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airframe: Airframe,
         autopilot_airframe: Airframe | None = None, controller: ControllerConfig = ControllerConfig(),
-        estimator: str = "truth", seed: int = 0, progress: Callable[[str], None] | None = None,
+        estimator: str = "truth", sensor_preset: str = "paper", seed: int = 0,
+        progress: Callable[[str], None] | None = None,
         progress_every_s: float = 10.0, max_time_s: float | None = None,
         command_delay: int = 0) -> FlightResult:
     """Fly a scenario in one process and return the flight data and metrics.
@@ -90,7 +92,8 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
     wall0 = time.perf_counter()
     plant = Plant(plant_airframe, PlantOptions())
-    stack = FlightStack(autopilot_airframe or plant_airframe, controller)
+    stack = FlightStack(autopilot_airframe or plant_airframe, controller, estimator=estimator)
+    sensors = SensorSuite(sensor_config(plant_airframe, sensor_preset), seed) if estimator == "ekf" else None
     dt = 1.0 / controller.rate_hz
     substeps = int(round(dt / plant.dt))
     if abs(substeps * plant.dt - dt) > 1e-12:
@@ -104,25 +107,31 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     phases = np.empty(n_max, dtype=object)
     next_report = progress_every_s
     disarmed_at = None
-    events = [(0.0, lambda t: stack.arm(t)),
+    events = [(0.0, lambda t: stack.arm(t)[0]),
               (script.takeoff.t0, lambda t: stack.takeoff(t, script.takeoff.height, script.takeoff.climb_speed,
                                                           script.takeoff.yaw))]
     events += [(t_from, lambda t, t_from=t_from, tr=tr: stack.follow(t_from, tr)) for t_from, tr in script.legs]
-    events += [(script.t_land, lambda t: stack.land(t))]
+    events += [(script.t_land, lambda t: stack.land(t) or None)]
     k = 0
     pending = np.zeros(4)
     for k in range(n_max):
         t = k * dt
         while events and events[0][0] <= t + 1e-9:
-            events.pop(0)[1](t)
-        q, qd = plant.q.copy(), plant.qd.copy()
-        cmd = stack.step(t, q, qd)
-        ref = stack.reference or stack.navigator.reference(t)
+            if events[0][1](t) is False:  # not possible yet (e.g. arming while aligning): retry
+                break
+            events.pop(0)
+        if sensors is None:
+            stack.set_truth(plant.q.copy(), plant.qd.copy())
+        else:
+            for sample in sensors.update(truth_from_plant(plant)):
+                stack.handle(sample)
+        cmd = stack.step(t)
+        ref = stack.reference  # None until armed
         rows["t"][k] = t
         rows["truth"][k] = plant.state
-        rows["estimate"][k, :8], rows["estimate"][k, 8:] = q, qd
-        rows["reference"][k] = ref.stack().ravel()
-        rows["reference_yaw"][k] = ref.yaw3()
+        rows["estimate"][k, :8], rows["estimate"][k, 8:] = stack.q, stack.qd
+        rows["reference"][k] = ref.stack().ravel() if ref else np.nan
+        rows["reference_yaw"][k] = ref.yaw3() if ref else np.nan
         rows["q_ref"][k] = stack.controller.q_ref
         rows["command"][k] = cmd
         if command_delay:

@@ -9,7 +9,7 @@ import numpy as np
 from autopilot.trajectories import Helix, Hover, Square, Takeoff, Trajectory
 
 SCENARIOS = ("takeoff", "hover", "helix", "square")
-T_TAKEOFF = 1.0  # s: arm at 0, take off at 1
+T_TAKEOFF = 2.0  # s: arm from 0 (once the estimator is ready), take off at 2
 
 
 @dataclass(frozen=True)

@@ -84,7 +84,7 @@ def test_same_seed_same_flight_bit_for_bit(monkeypatch):
     b = fly("takeoff", plant_airframe=AF, seed=3)
     assert len(calls) == 2  # the gain is designed once per flight, never per step
     for key in ("truth", "estimate", "reference", "command", "applied"):
-        assert np.array_equal(getattr(a.data, key), getattr(b.data, key))
+        assert np.array_equal(getattr(a.data, key), getattr(b.data, key), equal_nan=True)
     timing = {"wall_time_s", "rtf"}
     assert {k: v for k, v in a.metrics.items() if k not in timing} == \
            {k: v for k, v in b.metrics.items() if k not in timing}

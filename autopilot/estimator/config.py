@@ -1,0 +1,80 @@
+"""Tuning of the error-state EKF: noise assumptions, gates, delays and timeouts (SI units).
+
+Defaults match the simulated sensors (docs/estimator.md, "Tuning"): PX4 Gazebo IMU white noise
+(IIM42653 densities) with the older ADIS16448 bias random walks, 1 Pa baro noise, 4e-4 gauss/sqrt(Hz)
+magnetometer noise at 100 Hz and the `paper` GPS preset (0.3 m / 0.5 m / 0.1 m/s, 120 ms delay).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2, norm
+
+
+@dataclass(frozen=True)
+class EkfConfig:
+    """Every number the estimator assumes. Frames: NED local, FRD body."""
+
+    # --- IMU process noise (continuous-time densities) ---
+    gravity_mps2: float = 9.80665  # local gravity magnitude, m/s^2
+    gyro_noise: float = 8.7266e-4  # angular random walk, rad/s/sqrt(Hz)
+    accel_noise: float = 6.37e-3  # velocity random walk, m/s^2/sqrt(Hz)
+    gyro_bias_rw: float = 3.879e-5  # gyro bias random walk, rad/s^2/sqrt(Hz)
+    accel_bias_rw: float = 6e-3  # accel bias random walk, m/s^3/sqrt(Hz)
+
+    # --- initial uncertainty (alignment) ---
+    align_time_s: float = 1.0  # IMU averaging time at rest before the filter starts, s
+    accel_bias_init_std: float = 0.2  # turn-on accel bias, per axis, m/s^2
+    init_vel_std_mps: float = 0.1  # velocity at rest during alignment, per axis, m/s
+    init_pos_std_m: float = 1.0  # horizontal position if no GPS fix arrived before alignment, m
+    align_height_m: float = 0.0  # height above home (up) while aligning, e.g. CoM on its gear, m
+    align_height_std_m: float = 0.05  # its uncertainty (the baro reference makes baro read it), m
+
+    # --- measurement noise (1-sigma per sample and axis) ---
+    gps_pos_h_std_m: float = 0.3  # floor of the horizontal GPS noise (max with the fix's eph), m
+    gps_vel_std_mps: float = 0.1  # GPS velocity noise, m/s
+    baro_std_m: float = 0.09  # baro height noise (1 Pa at 488 m AMSL = 0.087 m), m
+    mag_std_gauss: float = 4e-3  # magnetometer noise per sample (4e-4 gauss/sqrt(Hz) at 100 Hz), gauss
+    # Earth field direction; defaults: PX4's home 47.397742 N, 8.545594 E (WMM-2020), as Home().
+    mag_declination_rad: float = math.radians(3.27)  # east of true north positive, rad
+    mag_inclination_rad: float = math.radians(63.14)  # field below the horizontal positive, rad
+
+    # --- latency of each sensor (valid time = delivery time - delay), s ---
+    gps_delay_s: float = 0.12  # EKF2_GPS_DELAY
+    baro_delay_s: float = 0.0  # EKF2_BARO_DELAY
+    mag_delay_s: float = 0.0  # EKF2_MAG_DELAY
+
+    # --- innovation gates, in standard deviations (chi-square with the same tail probability) ---
+    gps_pos_gate: float = 5.0  # EKF2_GPS_P_GATE
+    gps_vel_gate: float = 5.0  # EKF2_GPS_V_GATE
+    baro_gate: float = 5.0  # EKF2_BARO_GATE
+    mag_gate: float = 5.0  # heading gate
+
+    # --- a sensor is timed out when its last usable sample is older than this (sim time), s ---
+    gps_timeout_s: float = 1.0
+    baro_timeout_s: float = 0.5
+    mag_timeout_s: float = 0.5
+
+    @property
+    def horizon_s(self) -> float:
+        """Lag of the fusion horizon behind the newest IMU sample: the largest sensor delay, s."""
+        return max(self.gps_delay_s, self.baro_delay_s, self.mag_delay_s)
+
+    def process_noise_psd(self) -> np.ndarray:
+        """(16,) diagonal power spectral density of the error-state process noise (units^2/s).
+
+        The baro offset (last) is constant: nothing absolute observes height, so a drift could
+        not be tracked.
+        """
+        return np.repeat([0.0, self.accel_noise, self.gyro_noise, self.gyro_bias_rw, self.accel_bias_rw, 0.0],
+                         [3, 3, 3, 3, 3, 1]) ** 2
+
+
+def chi2_threshold(gate_sigma: float, dof: int) -> float:
+    """Chi-square threshold with the two-sided tail probability of a gate_sigma scalar test.
+
+    For dof = 1 it is gate_sigma^2; a measurement is rejected when y^T S^-1 y exceeds it.
+    """
+    return float(chi2.isf(2.0 * norm.sf(gate_sigma), dof))

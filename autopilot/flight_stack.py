@@ -16,10 +16,13 @@ from autopilot.navigator import Navigator
 from autopilot.trajectories import FlatOutput, Segment, Takeoff, Trajectory
 from autopilot.state_estimate import EkfStateSource
 from coax_model.airframe import Airframe
+from coax_model.dynamics import hover_input
 from coax_model.frames import Home
 
 ESTIMATORS = ("truth", "ekf")
 INTEGRATE_ABOVE_M = 0.2  # the integrator runs only this far above the ground (no windup on it)
+IDLE_SPEED_FRAC = 0.3  # armed on the ground before takeoff: rotors idle at this fraction of hover
+HOLD_GAINS = (1.0, 0.05)  # armed on the ground: servos hold centre, tau = -kp angle - kd rate (N m/rad, N m s/rad)
 
 
 class FlightStack:
@@ -36,6 +39,7 @@ class FlightStack:
         self.estimator = EkfStateSource(airframe, d.A, d.B, home) if estimator == "ekf" else None
         self.commander = Commander(airframe.rest_height, commander)
         self.navigator = Navigator(dt=self.controller.dt)
+        self._w_hover = hover_input(airframe)[2]
         self.q = np.zeros(8)
         self.qd = np.zeros(8)
         self.t = 0.0
@@ -102,6 +106,12 @@ class FlightStack:
             self.reference = None
             return self._commanded(np.zeros(4))
         ref = self.reference = self.navigator.reference(t)
+        if self.commander.phase is Phase.ARMED:  # idle on the ground: no fight with the ground contact
+            kp, kd = HOLD_GAINS
+            w_idle = IDLE_SPEED_FRAC * self._w_hover
+            u = np.array([-kp * q[6] - kd * qd[6], -kp * q[7] - kd * qd[7], w_idle, w_idle])
+            self.controller.reset(np.full(2, w_idle))
+            return self._commanded(np.clip(u, self.controller.u_min, self.controller.u_max))
         integrate = (self.commander.phase is Phase.FLYING
                      and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)
         u = self.controller.update(q, qd, ref, integrate)

@@ -14,7 +14,10 @@ from scipy.spatial.transform import Rotation
 
 from autopilot.control.design import ControllerConfig
 from autopilot.flight_stack import ESTIMATORS, FlightStack
+from coax_model import frames
 from coax_model.airframe import Airframe
+from coax_model.frames import Home
+from coax_model.samples import BaroSample, GpsSample, ImuSample
 from coax_model.airframes.presets import sensor_config
 from sitl.plant import Plant, PlantOptions
 from sitl.sensors import SensorSuite, truth_from_plant
@@ -36,9 +39,38 @@ class FlightData:
     applied: np.ndarray  # (n, 4) as the plant applied them (saturation, rotor lag)
     phase: np.ndarray  # (n,) commander phase names
     tracking: tuple[float, float] = (0.0, 0.0)
+    # raw sensors (EKF flights): IMU rows [t, accel_frd(3), gyro_frd(3)]; GPS rows
+    # [t_valid, pos_w(3), vel_w(3)] (converted to W z-up, at the fix's valid time); baro rows
+    # [t, height_w] (ISA altitude above home)
+    imu: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+    gps: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+    baro: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def save(self, path) -> None:
         np.savez_compressed(path, **{k: v for k, v in self.__dict__.items()})
+
+
+class SensorLog:
+    """Raw sensor samples of a flight, as rows in W (via the frames module)."""
+
+    def __init__(self, home: Home, gps_delay_s: float):
+        self.home, self.delay = home, gps_delay_s
+        self.imu: list = []
+        self.gps: list = []
+        self.baro: list = []
+
+    def add(self, s) -> None:
+        if isinstance(s, ImuSample):
+            self.imu.append([s.t, *s.accel_frd, *s.gyro_frd])
+        elif isinstance(s, GpsSample):
+            pos = frames.ned_to_enu(frames.geodetic_to_ned(s.lat_deg, s.lon_deg, s.alt_m, self.home))
+            self.gps.append([s.t - self.delay, *pos, *frames.ned_to_enu(s.vel_ned)])
+        elif isinstance(s, BaroSample):
+            self.baro.append([s.t, s.pressure_alt_m - self.home.alt_m])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"imu": np.array(self.imu).reshape(-1, 7), "gps": np.array(self.gps).reshape(-1, 7),
+                "baro": np.array(self.baro).reshape(-1, 2)}
 
 
 @dataclass
@@ -52,6 +84,34 @@ def attitude_error_deg(euler_true: np.ndarray, euler_ref: np.ndarray) -> np.ndar
     R_true = Rotation.from_euler("ZYX", euler_true[:, ::-1])
     R_ref = Rotation.from_euler("ZYX", euler_ref[:, ::-1])
     return np.degrees((R_ref.inv() * R_true).magnitude())
+
+
+def estimation_metrics(data: FlightData) -> dict:
+    """EKF error against truth over the tracking window, and the raw GPS / baro error RMS."""
+    t0, t1 = data.tracking
+    m = (data.t >= t0) & (data.t <= t1)
+    est, tru = data.estimate[m], data.truth[m]
+    att = attitude_error_deg(tru[:, 3:6], est[:, 3:6])
+    out = {
+        "ekf_rms_pos_err_m": float(np.sqrt(np.mean(np.sum((est[:, :3] - tru[:, :3]) ** 2, axis=1)))),
+        "ekf_rms_horiz_pos_err_m": float(np.sqrt(np.mean(np.sum((est[:, :2] - tru[:, :2]) ** 2, axis=1)))),
+        "ekf_rms_vert_pos_err_m": float(np.sqrt(np.mean((est[:, 2] - tru[:, 2]) ** 2))),
+        "ekf_rms_vel_err_mps": float(np.sqrt(np.mean(np.sum((est[:, 8:11] - tru[:, 8:11]) ** 2, axis=1)))),
+        "ekf_rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
+    }
+    for i, name in enumerate(("roll", "pitch")):
+        out[f"ekf_rms_{name}_err_deg"] = float(np.degrees(np.sqrt(np.mean((est[:, 3 + i] - tru[:, 3 + i]) ** 2))))
+    yaw_err = (est[:, 5] - tru[:, 5] + np.pi) % (2 * np.pi) - np.pi
+    out["ekf_rms_yaw_err_deg"] = float(np.degrees(np.sqrt(np.mean(yaw_err**2))))
+    g = data.gps[(data.gps[:, 0] >= t0) & (data.gps[:, 0] <= t1)]
+    if len(g):
+        true_at = np.column_stack([np.interp(g[:, 0], data.t, data.truth[:, i]) for i in range(3)])
+        out["gps_rms_horiz_err_m"] = float(np.sqrt(np.mean(np.sum((g[:, 1:3] - true_at[:, :2]) ** 2, axis=1))))
+        out["gps_rms_vert_err_m"] = float(np.sqrt(np.mean((g[:, 3] - true_at[:, 2]) ** 2)))
+    b = data.baro[(data.baro[:, 0] >= t0) & (data.baro[:, 0] <= t1)]
+    if len(b):
+        out["baro_rms_err_m"] = float(np.sqrt(np.mean((b[:, 1] - np.interp(b[:, 0], data.t, data.truth[:, 2])) ** 2)))
+    return out
 
 
 def metrics(data: FlightData, airframe: Airframe) -> dict:
@@ -93,7 +153,10 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     wall0 = time.perf_counter()
     plant = Plant(plant_airframe, PlantOptions())
     stack = FlightStack(autopilot_airframe or plant_airframe, controller, estimator=estimator)
-    sensors = SensorSuite(sensor_config(plant_airframe, sensor_preset), seed) if estimator == "ekf" else None
+    home = Home()
+    sensor_cfg = sensor_config(plant_airframe, sensor_preset)
+    sensors = SensorSuite(sensor_cfg, seed, home) if estimator == "ekf" else None
+    log = SensorLog(home, sensor_cfg.gps.delay_s)
     dt = 1.0 / controller.rate_hz
     substeps = int(round(dt / plant.dt))
     if abs(substeps * plant.dt - dt) > 1e-12:
@@ -125,6 +188,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         else:
             for sample in sensors.update(truth_from_plant(plant)):
                 stack.handle(sample)
+                log.add(sample)
         cmd = stack.step(t)
         ref = stack.reference  # None until armed
         rows["t"][k] = t
@@ -152,10 +216,13 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
                 break
     n = k + 1
     data = FlightData(**{key: v[:n] for key, v in rows.items()}, phase=phases[:n].astype(str),
-                      tracking=script.tracking)
+                      tracking=script.tracking, **log.arrays())
     wall = time.perf_counter() - wall0
     out = {"scenario": scenario, "seed": seed, "estimator": estimator,
            "feedforward": controller.feedforward, "sim_time_s": float(data.t[-1] + dt),
            "wall_time_s": wall, "rtf": float((data.t[-1] + dt) / wall)}
     out.update(metrics(data, plant_airframe))
+    if estimator == "ekf":
+        out["sensor_preset"] = sensor_preset
+        out.update(estimation_metrics(data))
     return FlightResult(data, out)

@@ -6,7 +6,8 @@ import sys
 
 import numpy as np
 
-from coax_model.airframe import AirframeError, load_airframe
+from coax_model.airframe import load_airframe
+from coax_model.command import run_command
 
 from .control.design import ControllerConfig, closed_loop_eigenvalues, design
 
@@ -43,12 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except (AirframeError, ValueError) as e:
-        print(f"coax-autopilot: error: {e}", file=sys.stderr)
-        return 2
+    return run_command(build_parser(), argv)
 
 
 if __name__ == "__main__":

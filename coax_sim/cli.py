@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from autopilot.control.design import ControllerConfig
-from coax_model.airframe import AirframeError, load_airframe
+from coax_model.airframe import load_airframe
+from coax_model.command import run_command
 
 from autopilot.flight_stack import ESTIMATORS
 from coax_model.airframes.presets import PRESETS
@@ -83,12 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except (AirframeError, ValueError) as e:
-        print(f"coax-sim: error: {e}", file=sys.stderr)
-        return 2
+    return run_command(build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -4,9 +4,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from coax_model.airframe import AirframeError, load_airframe
+from coax_model.airframe import load_airframe
+from coax_model.command import run_command
 
-from .open_loop import OUTPUT_COLUMNS, InputError, open_loop
+from .open_loop import OUTPUT_COLUMNS, open_loop
 from .plant import PlantOptions
 
 
@@ -41,12 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except (AirframeError, InputError) as e:
-        print(f"coax-sitl: error: {e}", file=sys.stderr)
-        return 2
+    return run_command(build_parser(), argv)
 
 
 if __name__ == "__main__":

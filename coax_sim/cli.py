@@ -15,7 +15,7 @@ from autopilot.flight_stack import ESTIMATORS
 from coax_model.airframes.presets import PRESETS
 
 from .runner import fly
-from .scenarios import SCENARIOS, ScenarioParams
+from autopilot.scenarios import SCENARIOS, ScenarioParams
 
 
 def _add_fly(sub) -> None:

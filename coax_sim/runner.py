@@ -22,7 +22,7 @@ from coax_model.airframes.presets import sensor_config
 from sitl.plant import Plant, PlantOptions
 from sitl.sensors import SensorSuite, truth_from_plant
 
-from .scenarios import ScenarioParams, build_script
+from autopilot.scenarios import ScenarioDriver, ScenarioParams, build_script
 
 
 
@@ -170,19 +170,12 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     phases = np.empty(n_max, dtype=object)
     next_report = progress_every_s
     disarmed_at = None
-    events = [(0.0, lambda t: stack.arm(t)[0]),
-              (script.takeoff.t0, lambda t: stack.takeoff(t, script.takeoff.height, script.takeoff.climb_speed,
-                                                          script.takeoff.yaw))]
-    events += [(t_from, lambda t, t_from=t_from, tr=tr: stack.follow(t_from, tr)) for t_from, tr in script.legs]
-    events += [(script.t_land, lambda t: stack.land(t) or None)]
+    driver = ScenarioDriver(stack, script)
     k = 0
     pending = np.zeros(4)
     for k in range(n_max):
         t = k * dt
-        while events and events[0][0] <= t + 1e-9:
-            if events[0][1](t) is False:  # not possible yet (e.g. arming while aligning): retry
-                break
-            events.pop(0)
+        driver.update(t)
         if sensors is None:
             stack.set_truth(plant.q.copy(), plant.qd.copy())
         else:
@@ -210,7 +203,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
             rtf = t / max(time.perf_counter() - wall0, 1e-9)
             progress(f"t = {t:6.1f} s  rtf {rtf:5.0f}x  phase {stack.phase.value:9s} "
                      f"pos = ({plant.q[0]:+.3f}, {plant.q[1]:+.3f}, {plant.q[2]:+.3f}) m")
-        if not events and stack.phase.value == "disarmed":
+        if driver.done and stack.phase.value == "disarmed":
             disarmed_at = disarmed_at if disarmed_at is not None else t
             if t - disarmed_at >= 0.5:
                 break

@@ -6,7 +6,7 @@ import autopilot.control.lqr as lqr_module
 from autopilot.control.design import ControllerConfig
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
-from coax_sim.scenarios import ScenarioParams
+from autopilot.scenarios import ScenarioParams
 
 AF = load_airframe()
 

@@ -1,8 +1,13 @@
 """The paper's scenarios as flight scripts: when to arm, take off, what to follow, when to land,
-and which time window counts as tracking (for the error metrics). Times in s, W z-up."""
+and which time window counts as tracking (for the error metrics). Times in s, W z-up.
+
+``ScenarioDriver`` plays a script on a flight stack; the in-process runner and the autopilot
+process both use it (until missions arrive from a ground station).
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -57,3 +62,29 @@ def build_script(name: str, ground_pos: np.ndarray, p: ScenarioParams = Scenario
                     yaw=p.yaw)
     return Script(takeoff, [(takeoff.duration, square)], square.duration + 2.0,
                   (square.tracking_start, square.duration))
+
+
+class ScenarioDriver:
+    """Runs a script's events on a flight stack at their times: arm (retried until the
+    preflight check passes), take off, follow each leg, land."""
+
+    def __init__(self, stack, script: Script):
+        self.script = script
+        tk = script.takeoff
+        self._events: list[tuple[float, Callable[[float], bool | None]]] = [
+            (0.0, lambda t: stack.arm(t)[0]),
+            (tk.t0, lambda t: stack.takeoff(t, tk.height, tk.climb_speed, tk.yaw))]
+        self._events += [(t_from, lambda t, t_from=t_from, tr=tr: stack.follow(t_from, tr))
+                         for t_from, tr in script.legs]
+        self._events += [(script.t_land, lambda t: stack.land(t) or None)]
+
+    @property
+    def done(self) -> bool:
+        return not self._events
+
+    def update(self, t: float) -> None:
+        """Run the events due at t; one that returns False (not possible yet) is retried."""
+        while self._events and self._events[0][0] <= t + 1e-9:
+            if self._events[0][1](t) is False:
+                break
+            self._events.pop(0)

@@ -14,15 +14,13 @@ from scipy.spatial.transform import Rotation
 
 from autopilot.control.design import ControllerConfig
 from autopilot.flight_stack import ESTIMATORS, FlightStack
+from autopilot.scenarios import ScenarioDriver, ScenarioParams, build_script
 from coax_model import frames
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample
-from coax_model.airframes.presets import sensor_config
-from sitl.plant import Plant, PlantOptions
-from sitl.sensors import SensorSuite, truth_from_plant
-
-from autopilot.scenarios import ScenarioDriver, ScenarioParams, build_script
+from coax_model.wire import ActuatorScaling, decode_actuator_controls, encode_actuator_controls, quantize_samples
+from sitl.core import SimulatorCore
 
 
 
@@ -151,16 +149,16 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     if estimator not in ESTIMATORS:
         raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
     wall0 = time.perf_counter()
-    plant = Plant(plant_airframe, PlantOptions())
-    stack = FlightStack(autopilot_airframe or plant_airframe, controller, estimator=estimator)
-    home = Home()
-    sensor_cfg = sensor_config(plant_airframe, sensor_preset)
-    sensors = SensorSuite(sensor_cfg, seed, home) if estimator == "ekf" else None
-    log = SensorLog(home, sensor_cfg.gps.delay_s)
+    ap_airframe = autopilot_airframe or plant_airframe
+    core = SimulatorCore(plant_airframe, seed=seed, sensor_preset=sensor_preset, sensors=estimator == "ekf")
+    plant = core.plant
+    stack = FlightStack(ap_airframe, controller, estimator=estimator, home=core.home)
+    log = SensorLog(core.home, core.sensor_config.gps.delay_s)
     dt = 1.0 / controller.rate_hz
-    substeps = int(round(dt / plant.dt))
-    if abs(substeps * plant.dt - dt) > 1e-12:
-        raise ValueError("the physics step must divide the controller period")
+    if abs(dt - core.period) > 1e-12:
+        raise ValueError("the controller runs at the sensor rate")
+    # each side scales the actuator controls with its own airframe, as over the wire
+    ap_scaling, sim_scaling = ActuatorScaling.from_airframe(ap_airframe), ActuatorScaling.from_airframe(plant_airframe)
     script = build_script(scenario, plant.q[:3].copy(), params)
     t_stop = max_time_s if max_time_s is not None else script.t_land + 20.0
     n_max = int(np.ceil(t_stop / dt)) + 1
@@ -174,15 +172,16 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     k = 0
     pending = np.zeros(4)
     for k in range(n_max):
-        t = k * dt
-        driver.update(t)
-        if sensors is None:
+        t = core.t
+        samples, _ = core.sensor_step()
+        if estimator == "truth":
             stack.set_truth(plant.q.copy(), plant.qd.copy())
-        else:
-            for sample in sensors.update(truth_from_plant(plant)):
-                stack.handle(sample)
-                log.add(sample)
+        for sample in quantize_samples(samples):  # exactly what crosses the wire
+            stack.handle(sample)
+            log.add(sample)
+        driver.update(t)
         cmd = stack.step(t)
+        armed = stack.commander.armed
         ref = stack.reference  # None until armed
         rows["t"][k] = t
         rows["truth"][k] = plant.state
@@ -191,11 +190,13 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         rows["reference_yaw"][k] = ref.yaw3() if ref else np.nan
         rows["q_ref"][k] = stack.controller.q_ref
         rows["command"][k] = cmd
+        wire_cmd = decode_actuator_controls(encode_actuator_controls(0, cmd, ap_scaling, armed), sim_scaling).cmd
         if command_delay:
-            cmd, pending = pending, cmd  # what acts now was computed one period ago
-        rows["applied"][k] = plant.applied_inputs(cmd)
+            wire_cmd, pending = pending, wire_cmd  # what acts now was computed one period ago
+        core.apply(wire_cmd, armed)
+        rows["applied"][k] = core.applied_inputs()
         phases[k] = stack.phase.value
-        plant.step(cmd, substeps)
+        core.advance()
         if not np.all(np.isfinite(plant.state)):
             raise FloatingPointError(f"the plant state diverged at t = {t:.3f} s")
         if progress and t >= next_report:

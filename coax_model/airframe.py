@@ -2,8 +2,9 @@
 and the simulated sensors' rates and error models.
 
 ``load_airframe(path)`` validates the file and returns a frozen :class:`Airframe`; a missing
-key, an unknown key, a wrong type, a negative mass or a non-positive inertia raises
-:class:`AirframeError` naming the key and the file. Units are SI (sensor keys name any other
+key (other than the few with a default, e.g. ``servo.disarmed``), an unknown key, a wrong
+type, a negative mass or a non-positive inertia raises :class:`AirframeError` naming the key
+and the file. Units are SI (sensor keys name any other
 unit: ``_g``, ``_dps``, ``_deg``, ``_gauss``); frames as in ``frames``.
 """
 from __future__ import annotations
@@ -51,6 +52,9 @@ class Rotor:
     tau_down: float  # ... while spinning down, s
 
 
+SERVO_DISARMED_MODES = ("hold", "free")
+
+
 @dataclass(frozen=True)
 class Servo:
     tau_max: float  # servo torque saturation, N m
@@ -58,6 +62,13 @@ class Servo:
     limit_roll: float  # theta_r hinge stop, rad (symmetric)
     stop_stiffness: float  # N m/rad beyond a stop
     stop_damping: float  # N m s/rad beyond a stop
+    # What the powered servos do while the vehicle is disarmed (the simulator applies it,
+    # sitl/core.py): "hold" = hold the hinge at centre with the servo's own position loop,
+    # tau = -disarmed_kp angle - disarmed_kd rate (clipped to tau_max, at the physics rate);
+    # "free" = no torque (an unpowered servo). Optional keys; these are the defaults.
+    disarmed: str = "hold"
+    disarmed_kp: float = 2.0  # N m/rad
+    disarmed_kd: float = 0.1  # N m s/rad
 
 
 @dataclass(frozen=True)
@@ -191,7 +202,7 @@ _POSITIVE = {"mass", "g", "kf", "kt", "w_max", "tau_up", "tau_down", "tau_max", 
              "limit_roll", "stiffness", "rate_hz", "slip_speed",
              "bias_tau", "accel_range_g", "gyro_range_dps", "adc_bits", "strength_gauss",
              "correlated_tau_s", "satellites", "resolution_bits"}
-_NON_NEGATIVE = {"stop_stiffness", "stop_damping", "damping", "friction", "d1", "d2", "d3",
+_NON_NEGATIVE = {"disarmed_kp", "disarmed_kd", "stop_stiffness", "stop_damping", "damping", "friction", "d1", "d2", "d3",
                  "noise_density", "random_walk", "turn_on_sigma", "noise_pa", "delay_s",
                  "pos_noise_h_m", "pos_noise_v_m", "vel_noise_mps", "correlated_sigma_h_m",
                  "correlated_sigma_v_m", "noise_rad"}
@@ -242,6 +253,8 @@ def _build(cls: type, data: Any, prefix: str, src: str) -> Any:
             continue
         key = f"{prefix}{f.name}"
         if f.name not in data:
+            if f.default is not dataclasses.MISSING:  # an optional key
+                continue
             raise AirframeError(f"{src}: missing key '{key}'")
         sub = _SECTIONS.get(f.type)  # annotations are strings (postponed evaluation)
         kwargs[f.name] = (_build(sub, data[f.name], key + ".", src) if sub
@@ -276,9 +289,16 @@ def _check_sensors(s: Sensors, src: str) -> None:
         raise fail("mag.declination_deg", s.mag.declination_deg, "must lie in [-180, 180]")
 
 
+def _check_servo(s: Servo, src: str) -> None:
+    if s.disarmed not in SERVO_DISARMED_MODES:
+        raise AirframeError(f"{src}: key 'servo.disarmed': expected one of "
+                            f"{', '.join(repr(m) for m in SERVO_DISARMED_MODES)} (got {s.disarmed!r})")
+
+
 def parse_airframe(data: dict, source: str = "<dict>") -> Airframe:
     """Validate a parsed TOML document and build the airframe."""
     af = _build(Airframe, data, "", source)
+    _check_servo(af.servo, source)
     _check_sensors(af.sensors, source)
     return dataclasses.replace(af, source=source)
 

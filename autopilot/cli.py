@@ -30,6 +30,48 @@ def _gains(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    import dataclasses
+    import signal
+    from pathlib import Path
+
+    from coax_model.wire import TCP_BASE_PORT
+
+    from .flight_stack import FlightStack
+    from coax_model.frames import Home
+
+    from .flight_log import AutopilotLog, SensorLog
+    from .hil_client import HilClient
+    from .scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
+
+    af = load_airframe(args.airframe)
+    sim = args.sim or f"tcp:127.0.0.1:{TCP_BASE_PORT + args.instance}"
+    proto, _, hostport = sim.partition(":")
+    host, _, port = hostport.rpartition(":")
+    if proto != "tcp" or not host or not port.isdigit():
+        raise ValueError(f"--sim must look like tcp:HOST:PORT, got {sim!r}")
+    ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
+                           delay_samples=args.delay_samples)
+    stack = FlightStack(af, ctl, estimator=args.estimator)
+    driver = None
+    if args.scenario:
+        params = ScenarioParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ScenarioParams)})
+        driver = ScenarioDriver(stack, build_script(args.scenario, ground_position(af), params))
+    log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s)) if args.log_dir else None
+    client = HilClient(stack, driver, host=host, port=int(port), instance=args.instance, log=log)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: client.stop())
+    print(f"coax-autopilot: connecting to {sim} (estimator {args.estimator}"
+          f"{', scenario ' + args.scenario if args.scenario else ''})", flush=True)
+    ok = client.run(until_done=driver is not None)
+    if log is not None:
+        out = Path(args.log_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        log.save(out / "autopilot.npz")
+        print(f"coax-autopilot: wrote {out / 'autopilot.npz'} ({client.steps} steps)", flush=True)
+    return 0 if ok or client.stopping else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -40,6 +82,28 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--no-integral", action="store_true")
     g.add_argument("--no-rotor-lag", action="store_true")
     g.set_defaults(func=_gains)
+
+    import dataclasses
+
+    from .flight_stack import ESTIMATORS
+    from .scenarios import SCENARIOS, ScenarioParams
+    r = sub.add_parser("run", help="the flight-stack process: connect to coax-sitl and fly",
+                       description="Connect to the simulator (PX4 simulator protocol, lockstep) and run the "
+                                   "flight stack; with --scenario, fly that scenario and exit when landed.")
+    r.add_argument("--sim", metavar="tcp:HOST:PORT", help="simulator address (default tcp:127.0.0.1:4560+instance)")
+    r.add_argument("--instance", type=int, default=0)
+    r.add_argument("--airframe", metavar="F", help="the autopilot's airframe file (default: the paper's)")
+    r.add_argument("--estimator", choices=ESTIMATORS, default="ekf")
+    r.add_argument("--scenario", choices=SCENARIOS)
+    r.add_argument("--log-dir", metavar="DIR")
+    r.add_argument("--no-feedforward", action="store_true")
+    r.add_argument("--no-integral", action="store_true")
+    r.add_argument("--delay-samples", type=int, choices=(0, 1), default=0)
+    defaults = ScenarioParams()
+    for f in dataclasses.fields(ScenarioParams):
+        r.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(defaults, f.name),
+                       help=argparse.SUPPRESS)
+    r.set_defaults(func=_run)
     return ap
 
 

@@ -42,6 +42,11 @@ class Script:
     tracking: tuple[float, float] = (0.0, 0.0)
 
 
+def ground_position(airframe) -> np.ndarray:
+    """Where the vehicle rests at start-up (W, m): the origin, level on its landing gear."""
+    return np.array([0.0, 0.0, airframe.rest_height])
+
+
 def build_script(name: str, ground_pos: np.ndarray, p: ScenarioParams = ScenarioParams()) -> Script:
     """The flight script of a scenario for a vehicle resting at ground_pos (m, W)."""
     if name not in SCENARIOS:

@@ -15,6 +15,7 @@ from autopilot.flight_stack import ESTIMATORS
 from coax_model.airframes.presets import PRESETS
 
 from .runner import fly
+from .split import fly_split
 from autopilot.scenarios import SCENARIOS, ScenarioParams
 
 
@@ -39,6 +40,12 @@ def _add_fly(sub) -> None:
     p.add_argument("--delay-samples", type=int, choices=(0, 1), default=0,
                    help="design for this many samples of command latency")
     p.add_argument("--plot", action="store_true", help="write the flight's figures (PNG) into DIR")
+    p.add_argument("--mode", choices=("inprocess", "split"), default="inprocess",
+                   help="inprocess: one loop in this process; split: coax-sitl + coax-autopilot over "
+                        "the PX4 simulator protocol (lockstep)")
+    p.add_argument("--instance", type=int, default=0, help="split: TCP port 4560 + instance")
+    p.add_argument("--speed-factor", type=float, default=0.0, help="split: sim time / wall time (0: as fast as possible)")
+    p.add_argument("--cpu", type=int, help="split: pin both processes to this CPU")
     defaults = ScenarioParams()
     for f in dataclasses.fields(ScenarioParams):
         p.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(defaults, f.name),
@@ -58,10 +65,20 @@ def _fly(args: argparse.Namespace) -> int:
                            delay_samples=args.delay_samples)
     out = Path(args.out or f"runs/{args.scenario}")
     out.mkdir(parents=True, exist_ok=True)
-    print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}) -> {out}")
-    result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
-                 controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,
-                 seed=args.seed, progress=print)
+    print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
+    if args.mode == "split":
+        if plant_af_scaled is not plant_af:
+            raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file in split mode")
+        flags = (["--no-feedforward"] if args.no_feedforward else []) + (["--no-integral"] if args.no_integral else [])
+        flags += ["--delay-samples", str(args.delay_samples)]
+        result = fly_split(args.scenario, out_dir=out, params=params, airframe_path=args.airframe,
+                           autopilot_airframe_path=args.autopilot_airframe, estimator=args.estimator,
+                           sensor_preset=args.sensor_preset, seed=args.seed, instance=args.instance,
+                           speed_factor=args.speed_factor, extra_autopilot_args=tuple(flags), cpu=args.cpu)
+    else:
+        result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
+                     controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,
+                     seed=args.seed, progress=print)
     result.data.save(out / "flight.npz")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     m = result.metrics

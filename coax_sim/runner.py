@@ -13,12 +13,11 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from autopilot.control.design import ControllerConfig
+from autopilot.flight_log import SensorLog
 from autopilot.flight_stack import ESTIMATORS, FlightStack
-from autopilot.scenarios import ScenarioDriver, ScenarioParams, build_script
-from coax_model import frames
+from autopilot.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
-from coax_model.samples import BaroSample, GpsSample, ImuSample
 from coax_model.wire import ActuatorScaling, decode_actuator_controls, encode_actuator_controls, quantize_samples
 from sitl.core import SimulatorCore
 
@@ -46,29 +45,6 @@ class FlightData:
 
     def save(self, path) -> None:
         np.savez_compressed(path, **{k: v for k, v in self.__dict__.items()})
-
-
-class SensorLog:
-    """Raw sensor samples of a flight, as rows in W (via the frames module)."""
-
-    def __init__(self, home: Home, gps_delay_s: float):
-        self.home, self.delay = home, gps_delay_s
-        self.imu: list = []
-        self.gps: list = []
-        self.baro: list = []
-
-    def add(self, s) -> None:
-        if isinstance(s, ImuSample):
-            self.imu.append([s.t, *s.accel_frd, *s.gyro_frd])
-        elif isinstance(s, GpsSample):
-            pos = frames.ned_to_enu(frames.geodetic_to_ned(s.lat_deg, s.lon_deg, s.alt_m, self.home))
-            self.gps.append([s.t - self.delay, *pos, *frames.ned_to_enu(s.vel_ned)])
-        elif isinstance(s, BaroSample):
-            self.baro.append([s.t, s.pressure_alt_m - self.home.alt_m])
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {"imu": np.array(self.imu).reshape(-1, 7), "gps": np.array(self.gps).reshape(-1, 7),
-                "baro": np.array(self.baro).reshape(-1, 2)}
 
 
 @dataclass
@@ -159,7 +135,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         raise ValueError("the controller runs at the sensor rate")
     # each side scales the actuator controls with its own airframe, as over the wire
     ap_scaling, sim_scaling = ActuatorScaling.from_airframe(ap_airframe), ActuatorScaling.from_airframe(plant_airframe)
-    script = build_script(scenario, plant.q[:3].copy(), params)
+    script = build_script(scenario, ground_position(ap_airframe), params)
     t_stop = max_time_s if max_time_s is not None else script.t_land + 20.0
     n_max = int(np.ceil(t_stop / dt)) + 1
     rows = {k: np.zeros((n_max,) + s) for k, s in dict(

@@ -1,7 +1,14 @@
-"""``coax-sitl``: the simulator process (physics, sensors, PX4 simulator link)."""
+"""``coax-sitl``: the simulator process (physics, sensors, PX4 simulator link).
+
+Without a subcommand (or with ``serve``) it runs the simulator: it listens on TCP
+4560+instance for one autopilot speaking PX4's simulator protocol (docs/protocol.md), in
+lockstep. ``open-loop`` integrates the plant under an input table.
+"""
 from __future__ import annotations
 
 import argparse
+import logging
+import signal
 import sys
 
 from coax_model.airframe import load_airframe
@@ -24,9 +31,78 @@ def _open_loop(args: argparse.Namespace) -> int:
     return 0
 
 
+def _serve(args: argparse.Namespace) -> int:
+    from .core import SimulatorCore, TruthLog
+    from .hil_server import HilServer, pin_to_cpu, write_outputs
+
+    logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
+                        format="coax-sitl: %(message)s", stream=sys.stderr)
+    if args.cpu is not None:
+        pin_to_cpu(args.cpu)
+    airframe = load_airframe(args.airframe)
+    _warm_up(airframe, args.sensor_preset)
+    core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset)
+    try:
+        server = HilServer(core, instance=args.instance, host=args.host, port=args.port, udp_port=args.udp,
+                           speed_factor=args.speed_factor, reply_timeout=args.reply_timeout,
+                           max_time_s=args.max_time, truth_log=TruthLog() if args.log_dir else None)
+    except OSError as e:  # e.g. the port is taken
+        raise ValueError(f"cannot open the simulator link: {e.strerror or e}") from None
+    previous = {sig: signal.signal(sig, lambda *_: server.stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        server.serve()
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+        if args.log_dir:
+            print(f"coax-sitl: wrote {write_outputs(server, args.log_dir)}/sim_truth.npz", file=sys.stderr)
+    return 0
+
+
+def _warm_up(airframe, preset: str) -> None:
+    """Compile / load the JIT kernels on a scratch vehicle, so the first real steps are fast."""
+    import numpy as np
+
+    from .core import SimulatorCore
+    scratch = SimulatorCore(airframe, sensor_preset=preset)
+    for armed in (False, True):
+        scratch.sensor_step()
+        scratch.apply(np.zeros(4), armed)
+        scratch.advance()
+
+
+def _add_serve_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--instance", type=int, default=0, metavar="I", help="TCP port 4560 + I (default 0)")
+    p.add_argument("--port", type=int, help="TCP port to listen on instead of 4560 + instance")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on / to send to (default 127.0.0.1)")
+    p.add_argument("--udp", type=int, metavar="PORT",
+                   help="use UDP instead of TCP: the autopilot has bound PORT (PX4 simulator_mavlink -u)")
+    p.add_argument("--speed-factor", type=float, default=0.0, metavar="S",
+                   help="pace sim time to S x wall time; 0 (default) = as fast as lockstep allows")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default 0)")
+    p.add_argument("--airframe", metavar="F", help="airframe TOML (default: the paper's)")
+    p.add_argument("--sensor-preset", default="paper", help="sensor noise preset: paper (default) or px4-gazebo")
+    p.add_argument("--reply-timeout", type=float, default=1.0, metavar="S",
+                   help="wall seconds without HIL_ACTUATOR_CONTROLS before the autopilot counts as gone (default 1)")
+    p.add_argument("--max-time", type=float, metavar="T", help="stop by itself at sim time T s")
+    p.add_argument("--log-dir", metavar="DIR", help="write DIR/sim_truth.npz (t, state, applied inputs) and "
+                                                    "DIR/sim_stats.json when it stops")
+    p.add_argument("--cpu", type=int, metavar="N", help="pin the process to CPU N")
+    p.add_argument("--quiet", action="store_true", help="log warnings only")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="coax-sitl", description=__doc__)
+    ap = argparse.ArgumentParser(
+        prog="coax-sitl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Without a subcommand the options are those of 'serve', e.g.\n"
+               "  coax-sitl --instance 0 --speed-factor 0 --seed 1 --sensor-preset paper")
     sub = ap.add_subparsers(dest="command", required=True)
+    sv = sub.add_parser("serve", help="run the simulator on the PX4 simulator link (the default)",
+                        description="Listen on TCP 4560+instance (or UDP) for one autopilot speaking PX4's "
+                                    "simulator protocol and fly the vehicle in lockstep (docs/protocol.md). "
+                                    "Ctrl-C / SIGTERM stop it cleanly.")
+    _add_serve_options(sv)
+    sv.set_defaults(func=_serve)
     ol = sub.add_parser("open-loop", help="integrate the plant under an input table (CSV)",
                         description="Run the plant open loop. IN.csv columns t,tau_p,tau_r,w1,w2 "
                                     "(zero-order hold; the last row's t is the end time).")
@@ -41,7 +117,13 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+SUBCOMMANDS = ("serve", "open-loop")
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or (argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help")):
+        argv.insert(0, "serve")  # no subcommand: run the simulator
     return run_command(build_parser(), argv)
 
 

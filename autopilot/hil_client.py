@@ -1,0 +1,106 @@
+"""The autopilot's simulator link: a thin adapter between PX4's simulator protocol (TCP client
+of the simulator's port 4560 + i) and the flight-stack core.
+
+Per step: the simulator's messages up to HIL_SENSOR id 0 are decoded (``wire.StepAssembler``)
+into samples, the flight stack handles them, the scenario driver runs its events, the stack
+computes the command, and exactly one HIL_ACTUATOR_CONTROLS (lockstep flag, PX4 mode bits)
+answers the HIL_SENSOR, stamped with its time_usec. The clock is the HIL_SENSOR time.
+"""
+from __future__ import annotations
+
+import socket
+import sys
+import time
+from coax_model import wire
+
+from .flight_log import AutopilotLog
+from .flight_stack import FlightStack
+from .scenarios import ScenarioDriver
+
+SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
+
+
+class HilClient:
+    """Connects to the simulator, answers every HIL_SENSOR, reconnects when it goes away."""
+
+    def __init__(self, stack: FlightStack, driver: ScenarioDriver | None, *, host: str, port: int,
+                 instance: int = 0, log: AutopilotLog | None = None, say=print):
+        self.stack, self.driver = stack, driver
+        self.host, self.port = host, port
+        self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
+        self.scaling = wire.ActuatorScaling.from_airframe(stack.airframe)
+        self.log = log
+        self.say = say
+        self.sock: socket.socket | None = None
+        self.steps = 0
+        self.stopping = False
+
+    def _connect(self, deadline_s: float) -> bool:
+        t_end = time.monotonic() + deadline_s
+        while not self.stopping and time.monotonic() < t_end:
+            try:
+                s = socket.create_connection((self.host, self.port), timeout=1.0)
+            except OSError:
+                time.sleep(0.05)
+                continue
+            s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            s.settimeout(SENSOR_TIMEOUT_S)
+            self.sock = s
+            s.sendall(wire.pack(self.mav, wire.encode_heartbeat_autopilot(self.stack.commander.armed)))
+            return True
+        return False
+
+    def run(self, connect_deadline_s: float = 30.0, until_done: bool = True) -> bool:
+        """Fly until the scenario is done and the vehicle disarmed (or ``stop``). Returns True if
+        it ended that way. A simulator that goes away is reconnected (same flight)."""
+        while not self.stopping:
+            if self.sock is None and not self._connect(connect_deadline_s):
+                self.say("autopilot: no simulator to connect to", file=sys.stderr)
+                return False
+            try:
+                if self._session(until_done):
+                    return True
+            except (OSError, TimeoutError) as e:
+                self.say(f"autopilot: simulator link lost ({e.__class__.__name__}): sensor timeout, "
+                         "commands stopped; reconnecting", file=sys.stderr)
+            self._drop()
+        return False
+
+    def stop(self) -> None:
+        self.stopping = True
+
+    def _drop(self) -> None:
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+
+    def _session(self, until_done: bool) -> bool:
+        assembler = wire.StepAssembler()
+        while not self.stopping:
+            data = self.sock.recv(65536)
+            if not data:
+                raise ConnectionResetError("simulator closed the link")
+            for msg in self.mav.parse_buffer(data) or []:
+                samples = assembler.feed(msg)
+                if samples is None:
+                    continue
+                self._step(assembler.time_usec, samples)
+                if until_done and self.driver is not None and self.driver.done and not self.stack.commander.armed:
+                    return True
+        return False
+
+    def _step(self, t_usec: int, samples: list) -> None:
+        t = t_usec / 1e6
+        for s in samples:
+            self.stack.handle(s)
+        if self.log is not None and self.log.sensors is not None:
+            for s in samples:
+                self.log.sensors.add(s)
+        if self.driver is not None:
+            self.driver.update(t)
+        cmd = self.stack.step(t)
+        armed = self.stack.commander.armed
+        self.sock.sendall(wire.pack(self.mav, wire.encode_actuator_controls(t_usec, cmd, self.scaling, armed)))
+        if self.log is not None:
+            self.log.record(t, self.stack, cmd)
+        self.steps += 1

@@ -1,0 +1,110 @@
+"""Split flights: the same scenario through the two processes (``coax-sitl`` and
+``coax-autopilot run``) over PX4's simulator protocol, merged into the same FlightData and
+metrics as an in-process flight. Processes are started and stopped here; nothing is left
+running (SIGTERM, then SIGKILL after a grace period)."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.scenarios import ScenarioParams, build_script, ground_position
+from coax_model.airframe import load_airframe
+
+from .runner import FlightData, FlightResult, estimation_metrics, metrics
+
+READY_TIMEOUT_S = 30.0
+
+
+def _stop(proc: subprocess.Popen, grace_s: float = 5.0) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _params_args(params: ScenarioParams) -> list[str]:
+    return [a for f in dataclasses.fields(ScenarioParams)
+            for a in ("--" + f.name.replace("_", "-"), repr(float(getattr(params, f.name))))]
+
+
+def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = ScenarioParams(),
+              airframe_path: str | None = None, autopilot_airframe_path: str | None = None,
+              estimator: str = "ekf", sensor_preset: str = "paper", seed: int = 0, instance: int = 0,
+              speed_factor: float = 0.0, extra_autopilot_args: tuple[str, ...] = (),
+              cpu: int | None = None, timeout_s: float = 600.0) -> FlightResult:
+    """Run both processes for one scenario; returns the merged flight and its metrics."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    py = sys.executable
+    sim_cmd = [py, "-m", "sitl.cli", "serve", "--instance", str(instance), "--speed-factor", str(speed_factor),
+               "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir)]
+    ap_cmd = [py, "-m", "autopilot.cli", "run", "--instance", str(instance), "--scenario", scenario,
+              "--estimator", estimator, "--log-dir", str(out_dir), *_params_args(params), *extra_autopilot_args]
+    if airframe_path:
+        sim_cmd += ["--airframe", airframe_path]
+    if autopilot_airframe_path or airframe_path:
+        ap_cmd += ["--airframe", autopilot_airframe_path or airframe_path]
+    if cpu is not None:  # both on one core: the cheapest lockstep round trips (perf-anchors.md)
+        sim_cmd += ["--cpu", str(cpu)]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    wall0 = time.perf_counter()
+    sim = subprocess.Popen(sim_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    ap = None
+    try:
+        t_ready = time.monotonic() + READY_TIMEOUT_S
+        for line in sim.stdout:  # wait for the "simulator on tcp ..." line
+            if "simulator on" in line:
+                break
+            if time.monotonic() > t_ready:
+                raise TimeoutError("coax-sitl did not start")
+        else:
+            raise RuntimeError(f"coax-sitl exited early (code {sim.wait()})")
+        pre = ["taskset", "-c", str(cpu)] if cpu is not None else []
+        ap = subprocess.Popen(pre + ap_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        ap_out, _ = ap.communicate(timeout=timeout_s)
+        if ap.returncode != 0:
+            raise RuntimeError(f"coax-autopilot failed (code {ap.returncode}):\n{ap_out}")
+    finally:
+        if ap is not None:
+            _stop(ap)
+        _stop(sim)
+        sim.stdout.close()
+    wall = time.perf_counter() - wall0
+    ap_af = load_airframe(autopilot_airframe_path or airframe_path)
+    plant_af = load_airframe(airframe_path)
+    script = build_script(scenario, ground_position(ap_af), params)
+    data = merge_logs(out_dir, script.tracking)
+    dt = data.t[1] - data.t[0]
+    out = {"scenario": scenario, "seed": seed, "estimator": estimator, "mode": "split",
+           "feedforward": "--no-feedforward" not in extra_autopilot_args,
+           "sim_time_s": float(data.t[-1] + dt), "wall_time_s": wall, "rtf": float((data.t[-1] + dt) / wall)}
+    out.update(metrics(data, plant_af))
+    if estimator == "ekf":
+        out["sensor_preset"] = sensor_preset
+        out.update(estimation_metrics(data))
+    (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
+    return FlightResult(data, out)
+
+
+def merge_logs(out_dir: Path, tracking: tuple[float, float]) -> FlightData:
+    """One FlightData from the simulator's truth log and the autopilot's log (rows by time)."""
+    with np.load(out_dir / "sim_truth.npz") as sim, np.load(out_dir / "autopilot.npz") as ap:
+        n = min(len(sim["t"]), len(ap["t"]))
+        if not np.array_equal(np.round(sim["t"][:n] * 1e6), np.round(ap["t"][:n] * 1e6)):
+            raise ValueError("the two logs' time stamps disagree")
+        empty = {"imu": np.zeros((0, 7)), "gps": np.zeros((0, 7)), "baro": np.zeros((0, 2))}
+        raw = {k: ap[k] if k in ap.files else v for k, v in empty.items()}
+        return FlightData(t=ap["t"][:n], truth=sim["state"][:n], estimate=ap["estimate"][:n],
+                          reference=ap["reference"][:n], reference_yaw=ap["reference_yaw"][:n],
+                          q_ref=ap["q_ref"][:n], command=ap["command"][:n], applied=sim["applied"][:n],
+                          phase=ap["phase"][:n], tracking=tracking, **raw)

@@ -1,0 +1,422 @@
+"""The simulator side of PX4's simulator link (docs/protocol.md): a thin adapter that puts a
+:class:`sitl.core.SimulatorCore` on a socket.
+
+- TCP (default): listens on 127.0.0.1:4560+instance, one autopilot at a time (TCP_NODELAY),
+  and waits for the autopilot's first HEARTBEAT before sending anything.
+- UDP (``udp_port``): as PX4's ``simulator_mavlink -u``: the autopilot binds the port; the
+  simulator probes it with a HEARTBEAT every 0.5 s until the autopilot's HEARTBEAT comes back,
+  then sends each step as one datagram to it.
+
+Per sensor step the simulator sends one buffer: [HIL_STATE_QUATERNION] [HIL_GPS] [DEBUG_VECT
+SERVO_ENC] HIL_SENSOR (id 0, closes the step). Lockstep: it then advances the physics by one
+sensor period only once a HIL_ACTUATOR_CONTROLS with time_usec >= that HIL_SENSOR's has
+arrived; until the first one on a connection it free-runs with zero commands (disarmed), paced
+at ``speed_factor`` x wall time (1 x when speed_factor is 0). In lockstep, ``speed_factor`` S > 0
+paces sim time to S x wall time, and 0 runs as fast as the replies come.
+
+Autopilot gone (socket closed, or ``reply_timeout`` s of wall time without the reply in
+lockstep): the vehicle is held (no physics step), it is logged, and the next autopilot that
+connects continues the same flight from the unanswered step (the same bytes are resent).
+``stop()`` (signal handlers call it) ends ``serve()`` within about 0.1 s and closes every socket.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+
+from coax_model import wire
+
+from .core import SimulatorCore, TruthLog
+
+log = logging.getLogger("coax_sitl.hil_server")
+
+POLL_S = 0.1  # socket timeout slice: how quickly stop() is noticed
+HEARTBEAT_WAIT_S = 30.0  # a connected peer must send its HEARTBEAT within this (TCP)
+UDP_PROBE_S = 0.5
+LOG_EVERY_S = 5.0  # rate limit of the clip / reject warnings
+MAV_RESULT_ACCEPTED, MAV_RESULT_UNSUPPORTED, MAV_RESULT_FAILED = 0, 3, 4
+
+
+class _Gone(Exception):
+    """The autopilot went away (the message says how)."""
+
+
+class _TcpLink:
+    def __init__(self, host: str, port: int):
+        self.srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            self.srv.bind((host, port))
+        except OSError:
+            self.srv.close()
+            raise
+        self.srv.listen(1)
+        self.srv.settimeout(POLL_S)
+        self.address = self.srv.getsockname()
+        self.conn: socket.socket | None = None
+        self._timeout = POLL_S
+        self.describe = f"tcp {self.address[0]}:{self.address[1]}"
+
+    def wait_peer(self, stopping, rx) -> list | None:
+        """Accept one autopilot and wait for its HEARTBEAT; the messages that came with and
+        after it, or None if stopping."""
+        while not stopping():
+            try:
+                conn, addr = self.srv.accept()
+            except (socket.timeout, BlockingIOError):
+                continue
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            conn.settimeout(POLL_S)
+            self._timeout = POLL_S
+            log.info("autopilot connected from %s:%d; waiting for its HEARTBEAT", *addr[:2])
+            deadline = time.monotonic() + HEARTBEAT_WAIT_S
+            self.conn = conn
+            try:
+                while not stopping():
+                    if time.monotonic() > deadline:
+                        raise _Gone(f"no HEARTBEAT within {HEARTBEAT_WAIT_S:g} s")
+                    data = self.recv(POLL_S)
+                    if data is None:
+                        continue
+                    msgs = rx.parse_buffer(data) or []
+                    for i, m in enumerate(msgs):
+                        if m.get_msgId() == wire.MSG_HEARTBEAT:
+                            log.info("HEARTBEAT from system %d component %d", m.get_srcSystem(),
+                                     m.get_srcComponent())
+                            return msgs[i + 1:]
+                return None
+            except _Gone as e:
+                log.warning("autopilot dropped before starting (%s)", e)
+                self.close_peer()
+        return None
+
+    def send(self, data: bytes) -> None:
+        try:
+            self.conn.sendall(data)
+        except socket.timeout:
+            raise _Gone("send blocked: the autopilot does not read") from None
+        except OSError as e:
+            raise _Gone(f"send failed: {e.strerror or e}") from None
+
+    def recv(self, timeout: float) -> bytes | None:
+        if timeout != self._timeout:
+            self.conn.settimeout(max(timeout, 1e-4))
+            self._timeout = timeout
+        try:
+            data = self.conn.recv(65536)
+        except socket.timeout:
+            return None
+        except OSError as e:
+            raise _Gone(f"connection error: {e.strerror or e}") from None
+        if not data:
+            raise _Gone("socket closed")
+        return data
+
+    def close_peer(self) -> None:
+        if self.conn is not None:
+            try:
+                self.conn.close()
+            finally:
+                self.conn = None
+
+    def close(self) -> None:
+        self.close_peer()
+        self.srv.close()
+
+
+class _UdpLink:
+    def __init__(self, host: str, port: int):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((host, 0))
+        self.sock.connect((host, port))
+        self.sock.settimeout(POLL_S)
+        self._timeout = POLL_S
+        self._probe = wire.pack(wire.new_mavlink(wire.SIM_SYSTEM_ID, wire.SIM_COMPONENT_ID),
+                                wire.encode_heartbeat_simulator())
+        self.address = self.sock.getsockname()
+        self.describe = f"udp {self.address[0]}:{self.address[1]} -> {host}:{port}"
+
+    def wait_peer(self, stopping, rx) -> list | None:
+        next_probe = 0.0
+        while not stopping():
+            now = time.monotonic()
+            if now >= next_probe:
+                try:
+                    self.sock.send(self._probe)
+                except OSError:
+                    pass
+                next_probe = now + UDP_PROBE_S
+            try:
+                data = self.recv(POLL_S)
+            except _Gone:
+                continue
+            if data is None:
+                continue
+            msgs = rx.parse_buffer(data) or []
+            for i, m in enumerate(msgs):
+                if m.get_msgId() == wire.MSG_HEARTBEAT:
+                    log.info("HEARTBEAT from system %d component %d (udp)", m.get_srcSystem(), m.get_srcComponent())
+                    return msgs[i + 1:]
+        return None
+
+    def send(self, data: bytes) -> None:
+        try:
+            self.sock.send(data)
+        except OSError as e:
+            raise _Gone(f"send failed: {e.strerror or e}") from None
+
+    def recv(self, timeout: float) -> bytes | None:
+        if timeout != self._timeout:
+            self.sock.settimeout(max(timeout, 1e-4))
+            self._timeout = timeout
+        try:
+            return self.sock.recv(65536)
+        except socket.timeout:
+            return None
+        except OSError as e:  # ConnectionRefusedError: nobody on the autopilot's port
+            raise _Gone(f"autopilot port unreachable ({e.strerror or e})") from None
+
+    def close_peer(self) -> None:
+        pass
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class HilServer:
+    """Serve one :class:`SimulatorCore` over the simulator link (see the module doc).
+
+    ``port``: TCP port (default 4560 + instance; 0 picks a free one, see ``address``).
+    ``udp_port``: use UDP to the autopilot's port instead. ``truth_interval_us``: the initial
+    HIL_STATE_QUATERNION interval (0 = every step, -1 = off; SET_MESSAGE_INTERVAL changes it).
+    ``max_time_s``: stop by itself at this sim time. ``truth_log``: a TruthLog to record every
+    step into. ``stats`` counts steps, connections, clipped and rejected commands.
+    """
+
+    def __init__(self, core: SimulatorCore, *, instance: int = 0, host: str = "127.0.0.1",
+                 port: int | None = None, udp_port: int | None = None, speed_factor: float = 0.0,
+                 reply_timeout: float = 1.0, truth_interval_us: int = 0, max_time_s: float | None = None,
+                 truth_log: TruthLog | None = None):
+        if speed_factor < 0 or not math.isfinite(speed_factor):
+            raise ValueError(f"speed factor must be >= 0 (got {speed_factor})")
+        if reply_timeout <= 0:
+            raise ValueError(f"reply timeout must be positive (got {reply_timeout})")
+        self.core = core
+        self.scaling = wire.ActuatorScaling.from_airframe(core.airframe)
+        self.speed_factor = float(speed_factor)
+        self.reply_timeout = float(reply_timeout)
+        self.max_time_s = max_time_s
+        self.truth_log = truth_log
+        self._stopping = False
+        self._tx = wire.new_mavlink(wire.SIM_SYSTEM_ID, wire.SIM_COMPONENT_ID)
+        self._truth_interval = int(truth_interval_us)
+        self._truth_next = 0
+        self._bundle: bytes | None = None  # the current step's messages (sent, not yet answered)
+        self._bundle_usec = -1
+        self._cmd = np.zeros(4)
+        self._armed = False
+        self._reply_usec = -1
+        self._got_actuator = False
+        self._last_warn = {"clip": -math.inf, "nan": -math.inf}
+        self.stats = {"steps": 0, "lockstep_steps": 0, "free_steps": 0, "connections": 0, "holds": 0,
+                      "clipped_values": 0, "clipped_msgs": 0, "rejected_nan": 0, "actuator_msgs": 0,
+                      "bad_data": 0}
+        if udp_port is not None:
+            self._link = _UdpLink(host, int(udp_port))
+        else:
+            self._link = _TcpLink(host, wire.TCP_BASE_PORT + int(instance) if port is None else int(port))
+        self.address = self._link.address
+
+    # --- control ----------------------------------------------------------------------------
+    def stop(self) -> None:
+        """Ask serve() to return (safe from a signal handler or another thread)."""
+        self._stopping = True
+
+    def _should_stop(self) -> bool:
+        return self._stopping
+
+    def close(self) -> None:
+        self._link.close()
+
+    def serve(self) -> None:
+        """Run until stop() or max_time_s; always closes the sockets."""
+        log.info("simulator on %s: airframe %s, sensors %s, %d Hz sensor step, %d physics substeps, "
+                 "speed factor %g", self._link.describe, self.core.airframe.name, self.core.sensor_config.preset,
+                 self.core.rate_hz, self.core.substeps, self.speed_factor)
+        try:
+            while not self._stopping:
+                rx = wire.new_mavlink(0, 0)  # a fresh parser per connection
+                first = self._link.wait_peer(self._should_stop, rx)
+                if first is None:
+                    break
+                self.stats["connections"] += 1
+                try:
+                    self._session(rx, first)
+                except _Gone as e:
+                    self._gone(str(e))
+                finally:
+                    self._link.close_peer()
+        finally:
+            self._link.close()
+            s = self.stats
+            log.info("stopped at t = %.3f s after %d steps (%d lockstep, %d free-run), %d connection(s); "
+                     "clipped %d value(s) in %d message(s); rejected %d NaN message(s)", self.core.t, s["steps"],
+                     s["lockstep_steps"], s["free_steps"], s["connections"], s["clipped_values"],
+                     s["clipped_msgs"], s["rejected_nan"])
+
+    def _gone(self, why: str) -> None:
+        self.stats["holds"] += 1
+        log.warning("autopilot gone (%s) at t = %.3f s: holding the vehicle, waiting for a new connection",
+                    why, self.core.t)
+
+    # --- one connection ---------------------------------------------------------------------
+    def _session(self, rx, first: list) -> None:
+        core, link = self.core, self._link
+        period = core.period
+        self._reply_usec = -1
+        self._got_actuator = False
+        self._cmd[:] = 0.0
+        self._armed = False  # free-run with zero commands until this connection's first reply
+        for m in first:
+            self._handle(m)
+        pace = self.speed_factor
+        free_pace = pace if pace > 0 else 1.0
+        wall0, sim0 = time.monotonic(), core.t
+        reply_timeout = self.reply_timeout
+        stats = self.stats
+        parse = rx.parse_buffer
+        handle = self._handle
+        while not self._stopping:
+            if self.max_time_s is not None and core.t >= self.max_time_s - 1e-9:
+                log.info("reached max time %.3f s", core.t)
+                self._stopping = True
+                return
+            if self._bundle is None:
+                self._make_bundle()
+            link.send(self._bundle)
+            t_us = self._bundle_usec
+            lockstep = self._got_actuator
+            now = time.monotonic()
+            deadline = now + reply_timeout if lockstep else wall0 + (core.t + period - sim0) / free_pace
+            while self._reply_usec < t_us:
+                remaining = deadline - now
+                if remaining <= 0.0:
+                    if self._got_actuator:
+                        if lockstep:
+                            raise _Gone(f"no HIL_ACTUATOR_CONTROLS for {reply_timeout:g} s")
+                        lockstep = True  # the first reply came during the free-run: now wait for ours
+                        deadline = now + reply_timeout
+                        continue
+                    break  # free-run: advance with the current (zero, disarmed) command
+                data = link.recv(remaining if remaining < POLL_S else POLL_S)
+                if data is not None:
+                    for m in parse(data) or ():
+                        handle(m)
+                if self._stopping:
+                    return
+                now = time.monotonic()
+            if self._reply_usec >= t_us:
+                stats["lockstep_steps"] += 1
+            else:
+                stats["free_steps"] += 1
+            core.apply(self._cmd, self._armed)
+            if self.truth_log is not None:
+                self.truth_log.record(core)
+            core.advance()
+            stats["steps"] += 1
+            self._bundle = None
+            if pace > 0.0 and self._got_actuator:
+                delay = wall0 + (core.t - sim0) / pace - time.monotonic()
+                if delay > 0.0:
+                    time.sleep(delay)
+
+    def _make_bundle(self) -> None:
+        core = self.core
+        samples, truth = core.sensor_step()
+        t_us = core.time_usec
+        msgs = []
+        iv = self._truth_interval
+        if iv == 0 or (iv > 0 and t_us >= self._truth_next):
+            msgs.append(wire.encode_ground_truth(truth, core.home))
+            if iv > 0:
+                self._truth_next += iv
+                if self._truth_next <= t_us:
+                    self._truth_next = t_us + iv
+        msgs.extend(wire.encode_step(samples))
+        tx = self._tx
+        self._bundle = b"".join([wire.pack(tx, m) for m in msgs])
+        self._bundle_usec = t_us
+
+    # --- incoming messages --------------------------------------------------------------------
+    def _handle(self, m) -> None:
+        mid = m.get_msgId()
+        if mid == wire.MSG_HIL_ACTUATOR_CONTROLS:
+            self.stats["actuator_msgs"] += 1
+            if not self._got_actuator:
+                self._got_actuator = True
+                log.info("first HIL_ACTUATOR_CONTROLS (time_usec %d) at t = %.3f s: lockstep", m.time_usec,
+                         self.core.t)
+            if m.time_usec > self._reply_usec:
+                self._reply_usec = m.time_usec
+            try:
+                c = wire.decode_actuator_controls(m, self.scaling)
+            except wire.WireError as e:
+                self.stats["rejected_nan"] += 1
+                self._warn("nan", f"rejected: {e}; keeping the previous command "
+                                  f"({self.stats['rejected_nan']} so far)")
+                return
+            self._cmd[:] = c.cmd
+            self._armed = c.armed
+            if c.clipped:
+                self.stats["clipped_values"] += c.clipped
+                self.stats["clipped_msgs"] += 1
+                self._warn("clip", f"HIL_ACTUATOR_CONTROLS at t = {c.t:.3f} s out of range: {c.clipped} "
+                                   f"control(s) clipped ({self.stats['clipped_values']} so far)")
+        elif mid == wire.MSG_COMMAND_LONG:
+            self._command(m)
+        elif mid < 0:  # MAVLink_bad_data
+            self.stats["bad_data"] += 1
+
+    def _command(self, m) -> None:
+        if m.command == wire.CMD_SET_MESSAGE_INTERVAL:
+            if int(m.param1) == wire.MSG_HIL_STATE_QUATERNION:
+                iv = m.param2
+                self._truth_interval = -1 if iv < 0 else int(round(iv))
+                self._truth_next = self.core.time_usec
+                log.info("HIL_STATE_QUATERNION interval set to %s", "off" if iv < 0 else
+                         "every step" if iv == 0 else f"{int(round(iv))} us")
+                result = MAV_RESULT_ACCEPTED
+            else:
+                result = MAV_RESULT_FAILED  # no such stream here
+        else:
+            result = MAV_RESULT_UNSUPPORTED
+        ack = wire.encode_command_ack(m.command, result, m.get_srcSystem(), m.get_srcComponent())
+        self._link.send(wire.pack(self._tx, ack))
+
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn[key] >= LOG_EVERY_S:
+            self._last_warn[key] = now
+            log.warning(text)
+
+
+def write_outputs(server: HilServer, log_dir: str | Path) -> Path:
+    """Write the truth log (sim_truth.npz) and the counters (sim_stats.json) to log_dir."""
+    import json
+    d = Path(log_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    if server.truth_log is not None:
+        server.truth_log.save(d / "sim_truth.npz")
+    (d / "sim_stats.json").write_text(json.dumps({**server.stats, "t_end_s": server.core.t}, indent=2) + "\n")
+    return d
+
+
+def pin_to_cpu(cpu: int) -> None:
+    """Run this process on one CPU (lockstep pairs are fastest on a shared core)."""
+    os.sched_setaffinity(0, {cpu})

@@ -3,6 +3,7 @@ in the paper's frame W, via the frames module). Written as npz; the launcher mer
 the simulator's truth log."""
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,6 +47,7 @@ class AutopilotLog:
     q_ref: list = field(default_factory=list)
     command: list = field(default_factory=list)
     phase: list = field(default_factory=list)
+    wall: list = field(default_factory=list)  # wall clock (perf_counter, s) per step: speed studies only
     sensors: "SensorLog | None" = None  # the raw sensor samples, as rows in W
 
     def record(self, t: float, stack: FlightStack, cmd: np.ndarray) -> None:
@@ -57,6 +59,7 @@ class AutopilotLog:
         self.q_ref.append(stack.controller.q_ref.copy())
         self.command.append(np.array(cmd))
         self.phase.append(stack.phase.value)
+        self.wall.append(time.perf_counter())
 
     def save(self, path) -> None:
         raw = self.sensors.arrays() if self.sensors is not None else {}
@@ -64,4 +67,5 @@ class AutopilotLog:
                             reference=np.array(self.reference).reshape(-1, 15),
                             reference_yaw=np.array(self.reference_yaw).reshape(-1, 3),
                             q_ref=np.array(self.q_ref).reshape(-1, 8),
-                            command=np.array(self.command).reshape(-1, 4), phase=np.array(self.phase, dtype=str))
+                            command=np.array(self.command).reshape(-1, 4), phase=np.array(self.phase, dtype=str),
+                            wall=np.array(self.wall))

@@ -11,6 +11,8 @@ from __future__ import annotations
 import socket
 import sys
 import time
+import numpy as np
+
 from coax_model import wire
 
 from .flight_log import AutopilotLog
@@ -34,6 +36,8 @@ class HilClient:
         self.sock: socket.socket | None = None
         self.steps = 0
         self.stopping = False
+        self.last_usec = -1  # time_usec of the last step handled
+        self.last_cmd = np.zeros(4)
 
     def _connect(self, deadline_s: float) -> bool:
         t_end = time.monotonic() + deadline_s
@@ -91,6 +95,11 @@ class HilClient:
 
     def _step(self, t_usec: int, samples: list) -> None:
         t = t_usec / 1e6
+        if t_usec <= self.last_usec:  # a step repeated after a reconnection: answer, don't re-handle
+            self.sock.sendall(wire.pack(self.mav, wire.encode_actuator_controls(
+                t_usec, self.last_cmd, self.scaling, self.stack.commander.armed)))
+            return
+        self.last_usec = t_usec
         for s in samples:
             self.stack.handle(s)
         if self.log is not None and self.log.sensors is not None:
@@ -98,7 +107,7 @@ class HilClient:
                 self.log.sensors.add(s)
         if self.driver is not None:
             self.driver.update(t)
-        cmd = self.stack.step(t)
+        cmd = self.last_cmd = self.stack.step(t)
         armed = self.stack.commander.armed
         self.sock.sendall(wire.pack(self.mav, wire.encode_actuator_controls(t_usec, cmd, self.scaling, armed)))
         if self.log is not None:

@@ -62,7 +62,7 @@ MODE_CUSTOM = 1  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED (PX4 always sets it)
 MODE_ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
 FLAG_LOCKSTEP = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 N_CONTROLS = 16
-# controls[i] -> command index in [tau_p, tau_r, w1, w2], and the range of controls[i]
+# channels of controls[]: rotor speeds in [0, 1] of w_max, servo torques in [-1, 1] of tau_max
 CH_ROTOR1, CH_ROTOR2, CH_TAU_P, CH_TAU_R = 0, 1, 2, 3
 
 SERVO_ENCODER_NAME = "SERVO_ENC"  # DEBUG_VECT.name of the hinge-encoder message

@@ -58,17 +58,18 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
         sim_cmd += ["--cpu", str(cpu)]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     wall0 = time.perf_counter()
-    sim = subprocess.Popen(sim_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    sim_log_path = out_dir / "sitl.log"
+    sim_log = open(sim_log_path, "w")
+    sim = subprocess.Popen(sim_cmd, stdout=sim_log, stderr=subprocess.STDOUT, text=True, env=env)
     ap = None
     try:
         t_ready = time.monotonic() + READY_TIMEOUT_S
-        for line in sim.stdout:  # wait for the "simulator on tcp ..." line
-            if "simulator on" in line:
-                break
+        while "simulator on" not in sim_log_path.read_text():  # it has bound its port
+            if sim.poll() is not None:
+                raise RuntimeError(f"coax-sitl exited early (code {sim.returncode}):\n{sim_log_path.read_text()}")
             if time.monotonic() > t_ready:
                 raise TimeoutError("coax-sitl did not start")
-        else:
-            raise RuntimeError(f"coax-sitl exited early (code {sim.wait()})")
+            time.sleep(0.02)
         pre = ["taskset", "-c", str(cpu)] if cpu is not None else []
         ap = subprocess.Popen(pre + ap_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         ap_out, _ = ap.communicate(timeout=timeout_s)
@@ -78,7 +79,7 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
         if ap is not None:
             _stop(ap)
         _stop(sim)
-        sim.stdout.close()
+        sim_log.close()
     wall = time.perf_counter() - wall0
     ap_af = load_airframe(autopilot_airframe_path or airframe_path)
     plant_af = load_airframe(airframe_path)

@@ -21,6 +21,7 @@ connects continues the same flight from the unanswered step (the same bytes are 
 """
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
@@ -408,7 +409,6 @@ class HilServer:
 
 def write_outputs(server: HilServer, log_dir: str | Path) -> Path:
     """Write the truth log (sim_truth.npz) and the counters (sim_stats.json) to log_dir."""
-    import json
     d = Path(log_dir)
     d.mkdir(parents=True, exist_ok=True)
     if server.truth_log is not None:

@@ -1,8 +1,14 @@
 """Tuning of the error-state EKF: noise assumptions, gates, delays and timeouts (SI units).
 
-Defaults match the simulated sensors (docs/estimator.md, "Tuning"): PX4 Gazebo IMU white noise
-(IIM42653 densities) with the older ADIS16448 bias random walks, 1 Pa baro noise, 4e-4 gauss/sqrt(Hz)
+Defaults match the simulated sensors, i.e. the airframe's [sensors] section (docs/estimator.md,
+"Tuning"): the PX4 Gazebo iris IMU (white noise and bias random walks of iris.sdf.jinja) with a
+calibrated accelerometer (0.02 m/s^2 turn-on residual), 1 Pa baro noise, 4e-4 gauss/sqrt(Hz)
 magnetometer noise at 100 Hz and the `paper` GPS preset (0.3 m / 0.5 m / 0.1 m/s, 120 ms delay).
+
+The accelerometer turn-on prior matters most: at constant yaw the horizontal accel bias, the tilt
+and (through the magnetometer) the yaw form one barely observable direction, and the filter lets
+sensor noise move its estimate along it by up to about half its prior sigma (docs/estimator.md,
+"Tilt at constant yaw"). A prior ten times the sensor's bias cost 0.3-0.8 deg of roll/pitch.
 """
 from __future__ import annotations
 
@@ -19,14 +25,17 @@ class EkfConfig:
 
     # --- IMU process noise (continuous-time densities) ---
     gravity_mps2: float = 9.80665  # local gravity magnitude, m/s^2
-    gyro_noise: float = 8.7266e-4  # angular random walk, rad/s/sqrt(Hz)
-    accel_noise: float = 6.37e-3  # velocity random walk, m/s^2/sqrt(Hz)
-    gyro_bias_rw: float = 3.879e-5  # gyro bias random walk, rad/s^2/sqrt(Hz)
-    accel_bias_rw: float = 6e-3  # accel bias random walk, m/s^3/sqrt(Hz)
+    gyro_noise: float = 1.8665e-4  # angular random walk, rad/s/sqrt(Hz) (iris SDF)
+    accel_noise: float = 1.86e-3  # velocity random walk, m/s^2/sqrt(Hz) (iris SDF)
+    gyro_bias_rw: float = 3.879e-5  # gyro bias random walk, rad/s^2/sqrt(Hz) (iris SDF)
+    accel_bias_rw: float = 6e-3  # accel bias random walk, m/s^3/sqrt(Hz) (iris SDF)
 
     # --- initial uncertainty (alignment) ---
     align_time_s: float = 1.0  # IMU averaging time at rest before the filter starts, s
-    accel_bias_init_std: float = 0.2  # turn-on accel bias, per axis, m/s^2
+    # Turn-on accel bias, per axis, m/s^2: the residual after PX4's accelerometer calibration, as the
+    # airframe's [sensors.imu.accel] turn_on_sigma (an uncalibrated ADIS16448 would be 0.196). Keep it
+    # at the sensor's value: a larger prior makes the tilt wander at constant yaw (module docstring).
+    accel_bias_init_std: float = 0.02
     init_vel_std_mps: float = 0.1  # velocity at rest during alignment, per axis, m/s
     init_pos_std_m: float = 1.0  # horizontal position if no GPS fix arrived before alignment, m
     align_height_m: float = 0.0  # height above home (up) while aligning, e.g. CoM on its gear, m

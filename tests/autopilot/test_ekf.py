@@ -1,7 +1,10 @@
 """Tests of the error-state EKF (autopilot.estimator) against synthetic truth and sensors.
 
 All runs are seeded. The flight is a 60 s climb and 4 m circle at 2 m (tests/autopilot/ekf_helpers.py)
-with the `paper` sensor preset, IMU white noise, bias random walk and turn-on biases.
+with the `paper` sensor preset, IMU white noise, bias random walk and turn-on biases. The IMU is the
+airframe's (iris SDF white noise, calibrated accelerometer: 0.02 m/s^2 turn-on), which EkfConfig's
+defaults assume; tests about a large accelerometer bias use an uncalibrated one (ADIS16448 0.196 m/s^2)
+with the filter told so.
 """
 from __future__ import annotations
 
@@ -22,6 +25,14 @@ from ekf_helpers import (CONFIG, HOME, PAPER, PX4_GAZEBO, FlightPlan, RunResult,
 N_RUNS = 20
 ATT_FROM = 5.0  # s: attitude RMS once the yaw has turned (before, tilt and accel turn-on bias are one)
 
+# The airframe's IMU ([sensors.imu] of coax_model/airframes/paper.toml), as EkfConfig's defaults assume.
+_IMU = dict(gyro_nd=CONFIG.gyro_noise, accel_nd=CONFIG.accel_noise, accel_turn_on=CONFIG.accel_bias_init_std)
+SENSORS = replace(PAPER, **_IMU)
+SENSORS_GPS_GM = replace(PX4_GAZEBO, **_IMU)
+# An uncalibrated accelerometer (ADIS16448 turn-on bias) and a filter whose prior says so.
+UNCALIBRATED = replace(SENSORS, accel_turn_on=0.196)
+UNCALIBRATED_CONFIG = replace(CONFIG, accel_bias_init_std=0.2)
+
 
 def raw_gps_rms(sensors, axes=slice(0, 2)) -> float:
     return float(np.sqrt(np.mean(np.sum(sensors.gps_err[:, axes] ** 2, axis=1))))
@@ -36,7 +47,7 @@ def flight():
 def paper_runs(flight) -> list[tuple[object, RunResult]]:
     runs = []
     for seed in range(N_RUNS):
-        sensors = simulate_sensors(flight, PAPER, seed)
+        sensors = simulate_sensors(flight, SENSORS, seed)
         runs.append((sensors, run_ekf(flight, sensors)))
     return runs
 
@@ -78,7 +89,7 @@ def test_covariance_prediction_equals_dense_F_P_Ft_plus_Q():
 def test_alignment_gives_tilt_and_heading():
     roll, pitch, yaw = math.radians(4.0), math.radians(-3.0), math.radians(120.0)
     truth = make_truth(static_motion(roll, pitch, yaw), duration=3.0)
-    sensors = simulate_sensors(truth, replace(PAPER, accel_turn_on=0.0), seed=2)
+    sensors = simulate_sensors(truth, replace(SENSORS, accel_turn_on=0.0), seed=2)
     ekf = Ekf(CONFIG, HOME)
     for step in sensors.steps:
         assert np.isnan(ekf.estimate.pos_ned).all()
@@ -98,14 +109,16 @@ def test_alignment_gives_tilt_and_heading():
 def test_alignment_reports_the_tilt_an_accel_bias_causes():
     """The turn-on accel bias is indistinguishable from tilt at rest: the covariance must say so."""
     truth = make_truth(static_motion(0.0, 0.0, 0.3), duration=2.0)
-    sensors = simulate_sensors(truth, PAPER, seed=3)
-    result = run_ekf(truth, sensors, every=1)
-    bias_h = np.linalg.norm(sensors.accel_bias[0, :2])
-    tilt_err = np.linalg.norm(result.rpy_err[0, :2])
-    assert tilt_err == pytest.approx(bias_h / 9.80665, rel=0.1)
-    sigma_tilt = np.sqrt(result.ekf.estimate.cov_diag[6:8])
-    np.testing.assert_allclose(sigma_tilt, CONFIG.accel_bias_init_std / 9.80665, rtol=0.05)
-    assert result.nees[0] < chi2.ppf(0.99, 9)
+    for sensor_model, config in ((UNCALIBRATED, UNCALIBRATED_CONFIG), (SENSORS, CONFIG)):
+        sensors = simulate_sensors(truth, sensor_model, seed=3)
+        result = run_ekf(truth, sensors, config, every=1)
+        sigma_tilt = np.sqrt(result.ekf.estimate.cov_diag[6:8])
+        np.testing.assert_allclose(sigma_tilt, config.accel_bias_init_std / 9.80665, rtol=0.05)
+        assert result.nees[0] < chi2.ppf(0.99, 9)
+        if sensor_model is UNCALIBRATED:  # a bias well above the noise: the tilt error is bias / g
+            bias_h = np.linalg.norm(sensors.accel_bias[0, :2])
+            tilt_err = np.linalg.norm(result.rpy_err[0, :2])
+            assert tilt_err == pytest.approx(bias_h / 9.80665, rel=0.1)
 
 
 # ---------------------------------------------------------------- flight accuracy and consistency
@@ -154,10 +167,28 @@ def test_gps_delay_compensation(flight, paper_runs):
 
 def test_correlated_gps_error_position_no_worse_than_gps(flight):
     for seed in range(2):
-        sensors = simulate_sensors(flight, PX4_GAZEBO, seed)
+        sensors = simulate_sensors(flight, SENSORS_GPS_GM, seed)
         r = run_ekf(flight, sensors)
         assert r.rms(r.pos_err[:, :2]) <= raw_gps_rms(sensors)
         assert r.rms(r.pos_err) <= raw_gps_rms(sensors, slice(0, 3))
+
+
+def test_constant_yaw_tilt_does_not_wander():
+    """At constant yaw the tilt, the horizontal accel bias and (through the magnetometer's tilt term)
+    the yaw share one barely observable direction. Along it the filter moves its estimate with the
+    GPS velocity noise by up to about half its prior sigma, so a bias prior far above the sensor's
+    (0.2 against 0.02 m/s^2) costs tilt accuracy the sensor does not explain (docs/estimator.md)."""
+    flight = make_truth(FlightPlan(yaw_rate=0.0).motion)
+    tilt = {}
+    for name, config in (("matched", CONFIG), ("oversized", UNCALIBRATED_CONFIG)):
+        rows = []
+        for seed in range(6):
+            r = run_ekf(flight, simulate_sensors(flight, SENSORS, seed), config)
+            rows.append([math.degrees(r.rms(r.rpy_err[:, i])) for i in range(3)])
+        tilt[name] = np.array(rows)
+    assert tilt["matched"][:, :2].max() <= 0.5  # from alignment on, although the yaw never turns
+    assert tilt["matched"][:, 2].max() <= 2.0
+    assert tilt["oversized"][:, :2].mean() > 2 * tilt["matched"][:, :2].mean()
 
 
 # ---------------------------------------------------------------- at rest
@@ -165,14 +196,14 @@ def test_correlated_gps_error_position_no_worse_than_gps(flight):
 
 def test_at_rest_60s_no_divergence_and_biases_converge():
     truth = make_truth(static_motion(0.02, -0.01, 1.0))
-    sensors = simulate_sensors(truth, PAPER, seed=5)
+    sensors = simulate_sensors(truth, UNCALIBRATED, seed=5)  # a turn-on bias large enough to watch
     sigma0 = {}
 
     def probe(t, ekf):
         if ekf.aligned and not sigma0:
             sigma0["att"] = np.sqrt(ekf.estimate.cov_diag[6:9])
 
-    r = run_ekf(truth, sensors, probe=probe)
+    r = run_ekf(truth, sensors, UNCALIBRATED_CONFIG, probe=probe)
     est = r.ekf.estimate
     assert r.rms(r.pos_err, 10.0) < 0.15 and np.abs(r.pos_err[r.t >= 10.0]).max() < 0.3
     assert r.rms(r.vel_err, 10.0) < 0.06 and np.abs(r.vel_err[r.t >= 10.0]).max() < 0.15
@@ -204,7 +235,7 @@ def faulty_run(flight):
             return replace(s, pressure_alt_m=s.pressure_alt_m + 15.0)
         return s
 
-    sensors = map_samples(simulate_sensors(flight, PAPER, seed=1), fault)
+    sensors = map_samples(simulate_sensors(flight, SENSORS, seed=1), fault)
     log = []
     result = run_ekf(flight, sensors, probe=lambda t, ekf: log.append((t, ekf.health, ekf.estimate.innovations)))
     n_jumped = sum(isinstance(s, GpsSample) and JUMP[0] <= s.t < JUMP[1] for step in sensors.steps for s in step)
@@ -236,7 +267,7 @@ def test_baro_spike_rejected_and_reported(faulty_run):
 
 def test_gps_timeout(flight):
     lost = 20.0
-    sensors = map_samples(simulate_sensors(flight, PAPER, seed=4),
+    sensors = map_samples(simulate_sensors(flight, SENSORS, seed=4),
                           lambda s: None if isinstance(s, GpsSample) and s.t > lost else s)
     log = {}
     result = run_ekf(flight, sensors, until=lost + 3.0, probe=lambda t, ekf: log.setdefault(round(t, 3), ekf.health))

@@ -4,7 +4,6 @@ lockstep ping-pong and prints steps/s (the round-trip benchmark in docs/protocol
 from __future__ import annotations
 
 import socket
-import sys
 import time
 
 from coax_model import wire

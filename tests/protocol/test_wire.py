@@ -7,11 +7,9 @@ import pytest
 
 from coax_model import frames, wire
 from coax_model.airframe import load_airframe
-from coax_model.airframes.presets import sensor_config
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
 from sitl.core import SimulatorCore
-from sitl.sensors import SensorSuite
 
 AF = load_airframe()
 SCALING = wire.ActuatorScaling.from_airframe(AF)

@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/coax-sim fly helix --out runs/demo-helix --plot
 	$(BIN)/coax-sim fly square --out runs/demo-square --plot
+	$(BIN)/coax-sim fly square --estimator ekf --out runs/demo-square-ekf --plot
 
 test: $(STAMP)
 	$(BIN)/python -m pytest tests
@@ -23,3 +24,5 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/plant_step.py
 	$(BIN)/python benchmarks/flight_rtf.py
+	$(BIN)/python benchmarks/ekf_step.py
+	$(BIN)/python benchmarks/lockstep.py --cpu 0

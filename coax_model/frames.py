@@ -22,10 +22,14 @@ ENU_TO_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
 
 
+_SWAP_XY = np.array([1, 0, 2])
+_FLIP_Z = np.array([1.0, 1.0, -1.0])
+_FLIP_YZ = np.array([1.0, -1.0, -1.0])
+
+
 def enu_to_ned(v_enu: np.ndarray) -> np.ndarray:
     """Vector(s) from W (ENU, z up) to NED; works on (3,) or (n, 3)."""
-    v = np.asarray(v_enu, float)
-    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
+    return np.asarray(v_enu, float)[..., _SWAP_XY] * _FLIP_Z
 
 
 ned_to_enu = enu_to_ned  # the permutation is an involution
@@ -33,8 +37,7 @@ ned_to_enu = enu_to_ned  # the permutation is an involution
 
 def flu_to_frd(v_flu: np.ndarray) -> np.ndarray:
     """Body vector(s) from FLU (the paper's body frame) to FRD."""
-    v = np.asarray(v_flu, float)
-    return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
+    return np.asarray(v_flu, float) * _FLIP_YZ
 
 
 frd_to_flu = flu_to_frd

@@ -5,6 +5,7 @@ command, and the plant integrates its 1 kHz physics substeps with that command h
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -149,12 +150,13 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     pending = np.zeros(4)
     for k in range(n_max):
         t = core.t
-        samples, _ = core.sensor_step()
+        samples, _ = core.sensor_step(want_truth=False)
         if estimator == "truth":
             stack.set_truth(plant.q.copy(), plant.qd.copy())
-        for sample in quantize_samples(samples):  # exactly what crosses the wire
-            stack.handle(sample)
-            log.add(sample)
+        if samples:
+            for sample in quantize_samples(samples):  # exactly what crosses the wire
+                stack.handle(sample)
+                log.add(sample)
         driver.update(t)
         cmd = stack.step(t)
         armed = stack.commander.armed
@@ -171,16 +173,16 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
             wire_cmd, pending = pending, wire_cmd  # what acts now was computed one period ago
         core.apply(wire_cmd, armed)
         rows["applied"][k] = core.applied_inputs()
-        phases[k] = stack.phase.value
+        phases[k] = phase = stack.phase.value
         core.advance()
-        if not np.all(np.isfinite(plant.state)):
+        if not math.isfinite(plant.state.sum()):
             raise FloatingPointError(f"the plant state diverged at t = {t:.3f} s")
         if progress and t >= next_report:
             next_report += progress_every_s
             rtf = t / max(time.perf_counter() - wall0, 1e-9)
             progress(f"t = {t:6.1f} s  rtf {rtf:5.0f}x  phase {stack.phase.value:9s} "
                      f"pos = ({plant.q[0]:+.3f}, {plant.q[1]:+.3f}, {plant.q[2]:+.3f}) m")
-        if driver.done and stack.phase.value == "disarmed":
+        if driver.done and phase == "disarmed":
             disarmed_at = disarmed_at if disarmed_at is not None else t
             if t - disarmed_at >= 0.5:
                 break

@@ -75,12 +75,14 @@ class SimulatorCore:
         """The plant state [q (8), qd (8), w1, w2] (a view)."""
         return self.plant.state
 
-    def sensor_step(self) -> tuple[list, TruthSample]:
+    def sensor_step(self, want_truth: bool = True) -> tuple[list, TruthSample | None]:
         """The sensor samples due at this tick (SensorSuite order: IMU, servo, baro, mag, GPS;
-        [] without sensors) and the truth they were taken from."""
+        [] without sensors) and the truth they were taken from (None without sensors when
+        ``want_truth`` is False: it costs a model evaluation)."""
         if self._sensed:
             raise RuntimeError(f"sensor_step() called twice at tick {self.tick}; call advance() first")
-        truth = truth_from_plant(self.plant)
+        need = want_truth or self.sensors is not None
+        truth = truth_from_plant(self.plant) if need else None
         samples = self.sensors.update(truth) if self.sensors is not None else []
         self._sensed = True
         return samples, truth

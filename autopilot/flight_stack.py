@@ -22,6 +22,8 @@ from coax_model.frames import Home
 ESTIMATORS = ("truth", "ekf")
 INTEGRATE_ABOVE_M = 0.2  # the integrator runs only this far above the ground (no windup on it)
 IDLE_SPEED_FRAC = 0.3  # armed on the ground before takeoff: rotors idle at this fraction of hover
+TRANSFER_MIN_M = 1e-6  # a path starting farther than this from the plan's rest gets a transfer leg
+TRANSFER_SPEED, TRANSFER_ACCEL = 0.5, 0.5  # m/s, m/s^2
 HOLD_GAINS = (1.0, 0.05)  # armed on the ground: servos hold centre, tau = -kp angle - kd rate (N m/rad, N m s/rad)
 
 
@@ -82,7 +84,14 @@ class FlightStack:
         return True
 
     def follow(self, t_from: float, traj: Trajectory) -> None:
-        """Fly ``traj`` from ``t_from`` on (it should start where the previous leg rests)."""
+        """Fly ``traj`` from ``t_from`` on. If it does not start where the plan rests (the
+        takeoff began at the estimated position), a smooth transfer leg joins the two first, so
+        the reference never steps; ``traj`` should hold its start until the transfer is over."""
+        here, start = self.navigator.reference(t_from), traj.update(t_from)
+        if np.linalg.norm(start.pos - here.pos) > TRANSFER_MIN_M or abs(start.yaw - here.yaw) > 1e-6:
+            seg = Segment(here.pos, start.pos, t_from, TRANSFER_SPEED, TRANSFER_ACCEL, here.yaw, start.yaw)
+            self.navigator.append(t_from, seg)
+            t_from = seg.t_end
         self.navigator.append(t_from, traj)
 
     def land(self, t: float) -> bool:

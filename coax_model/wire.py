@@ -523,31 +523,22 @@ class ActuatorCommand:
         return _t(self.time_usec)
 
 
-def encode_actuator_controls(t_usec: int, cmd, scaling: ActuatorScaling, armed: bool,
-                             lockstep: bool = True) -> mavlink.MAVLink_hil_actuator_controls_message:
-    """HIL_ACTUATOR_CONTROLS from a command [tau_p, tau_r, w1, w2]: controls[0..3] =
-    w1/w_max, w2/w_max, tau_p/tau_max, tau_r/tau_max (float32, NOT clipped here: the simulator
-    clips and counts), the rest 0; all 0 while disarmed (as PX4). mode = 1 | 128 if armed;
-    flags = 1 (lockstep). ``t_usec`` = the time_usec of the HIL_SENSOR being answered."""
-    controls = [0.0] * N_CONTROLS
-    if armed:
-        tp, tr, w1, w2 = (float(x) for x in cmd)
-        controls[:4] = _f32s(_F32x4, w1 / scaling.w_max, w2 / scaling.w_max, tp / scaling.tau_max,
-                             tr / scaling.tau_max)
-    return mavlink.MAVLink_hil_actuator_controls_message(
-        int(t_usec), controls, MODE_CUSTOM | (MODE_ARMED if armed else 0), FLAG_LOCKSTEP if lockstep else 0)
+def _fractions(cmd, scaling: ActuatorScaling, armed: bool) -> tuple:
+    """controls[0..3] of a command: w1/w_max, w2/w_max, tau_p/tau_max, tau_r/tau_max as float32
+    (not clipped: the simulator clips and counts); all 0 while disarmed (as PX4)."""
+    if not armed:
+        return (0.0, 0.0, 0.0, 0.0)
+    tp, tr, w1, w2 = (float(x) for x in cmd)
+    return _f32s(_F32x4, w1 / scaling.w_max, w2 / scaling.w_max, tp / scaling.tau_max, tr / scaling.tau_max)
 
 
-def decode_actuator_controls(msg, scaling: ActuatorScaling) -> ActuatorCommand:
-    """The command of a HIL_ACTUATOR_CONTROLS: rotor fractions clipped to [0, 1], torque
-    fractions to [-1, 1] (each clip counted in ``clipped``; +-inf clips too). A NaN in
-    controls[0..3] raises WireError (the caller logs it and keeps its previous command);
-    controls[4..15] are ignored."""
-    c = msg.controls
+def _command(c, scaling: ActuatorScaling, time_usec: int = 0) -> tuple[np.ndarray, int]:
+    """(command, clipped) from controls[0..3]: rotor fractions clipped to [0, 1], torque
+    fractions to [-1, 1] (each clip counted; +-inf clips too). NaN raises WireError."""
     r1, r2, tp, tr = c[0], c[1], c[2], c[3]
     if r1 != r1 or r2 != r2 or tp != tp or tr != tr:
         bad = [i for i in range(4) if c[i] != c[i]]
-        raise WireError(f"HIL_ACTUATOR_CONTROLS at time_usec {msg.time_usec}: controls{bad} is NaN")
+        raise WireError(f"HIL_ACTUATOR_CONTROLS at time_usec {time_usec}: controls{bad} is NaN")
     clipped = 0
     if r1 < 0.0 or r1 > 1.0:
         r1, clipped = min(max(r1, 0.0), 1.0), clipped + 1
@@ -557,15 +548,35 @@ def decode_actuator_controls(msg, scaling: ActuatorScaling) -> ActuatorCommand:
         tp, clipped = min(max(tp, -1.0), 1.0), clipped + 1
     if tr < -1.0 or tr > 1.0:
         tr, clipped = min(max(tr, -1.0), 1.0), clipped + 1
-    cmd = np.array([tp * scaling.tau_max, tr * scaling.tau_max, r1 * scaling.w_max, r2 * scaling.w_max])
+    return np.array([tp * scaling.tau_max, tr * scaling.tau_max, r1 * scaling.w_max, r2 * scaling.w_max]), clipped
+
+
+def encode_actuator_controls(t_usec: int, cmd, scaling: ActuatorScaling, armed: bool,
+                             lockstep: bool = True) -> mavlink.MAVLink_hil_actuator_controls_message:
+    """HIL_ACTUATOR_CONTROLS from a command [tau_p, tau_r, w1, w2]: controls[0..3] as
+    ``_fractions``, the rest 0. mode = 1 | 128 if armed; flags = 1 (lockstep). ``t_usec`` = the
+    time_usec of the HIL_SENSOR being answered."""
+    controls = [0.0] * N_CONTROLS
+    controls[:4] = _fractions(cmd, scaling, armed)
+    return mavlink.MAVLink_hil_actuator_controls_message(
+        int(t_usec), controls, MODE_CUSTOM | (MODE_ARMED if armed else 0), FLAG_LOCKSTEP if lockstep else 0)
+
+
+def decode_actuator_controls(msg, scaling: ActuatorScaling) -> ActuatorCommand:
+    """The command of a HIL_ACTUATOR_CONTROLS (see ``_command``); a NaN in controls[0..3]
+    raises WireError (the caller logs it and keeps its previous command); controls[4..15]
+    are ignored."""
+    cmd, clipped = _command(msg.controls, scaling, msg.time_usec)
     return ActuatorCommand(msg.time_usec, cmd, bool(msg.mode & MODE_ARMED), bool(msg.flags & FLAG_LOCKSTEP),
                            clipped)
 
 
-def quantize_command(cmd, scaling: ActuatorScaling, armed: bool = True) -> np.ndarray:
+def quantize_command(cmd, scaling: ActuatorScaling, armed: bool = True,
+                     sim_scaling: ActuatorScaling | None = None) -> np.ndarray:
     """[tau_p, tau_r, w1, w2] as the simulator applies it after the wire (float32 fractions,
-    clipped): use it in process for bit-identity with a split run. NaN raises WireError."""
-    return decode_actuator_controls(encode_actuator_controls(0, cmd, scaling, armed), scaling).cmd
+    clipped), without building a message: use it in process for bit-identity with a split run.
+    ``sim_scaling``: the simulator's mapping if its airframe differs. NaN raises WireError."""
+    return _command(_fractions(cmd, scaling, armed), sim_scaling or scaling)[0]
 
 
 # --- other small messages ---------------------------------------------------------------------

@@ -19,7 +19,7 @@ from autopilot.flight_stack import ESTIMATORS, FlightStack
 from autopilot.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
-from coax_model.wire import ActuatorScaling, decode_actuator_controls, encode_actuator_controls, quantize_samples
+from coax_model.wire import ActuatorScaling, quantize_command, quantize_samples
 from sitl.core import SimulatorCore
 
 
@@ -168,7 +168,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         rows["reference_yaw"][k] = ref.yaw3() if ref else np.nan
         rows["q_ref"][k] = stack.controller.q_ref
         rows["command"][k] = cmd
-        wire_cmd = decode_actuator_controls(encode_actuator_controls(0, cmd, ap_scaling, armed), sim_scaling).cmd
+        wire_cmd = quantize_command(cmd, ap_scaling, armed, sim_scaling)
         if command_delay:
             wire_cmd, pending = pending, wire_cmd  # what acts now was computed one period ago
         core.apply(wire_cmd, armed)

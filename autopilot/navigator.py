@@ -53,7 +53,7 @@ class Navigator:
         sampled = self._sampled[i]
         if sampled is not None:
             k = round(t / self.dt)
-            if sampled.time(k) == t:
+            if abs(sampled.time(k) - t) < 1e-9:  # on the grid (k * dt and k / rate may differ in the last bit)
                 return sampled.at(k)
         return self._legs[i].update(t)
 

@@ -102,9 +102,6 @@ class FlightStack:
         self.navigator.land(t, ground, self.commander.config.land_speed)
         return True
 
-    def hold(self, t: float) -> None:
-        self.navigator.hold(t, self.navigator.reference(t).pos, self.navigator.reference(t).yaw)
-
     def step(self, t: float) -> np.ndarray:
         """Command for the sample period starting at t, from the current state estimate."""
         self.t = t

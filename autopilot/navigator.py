@@ -45,9 +45,6 @@ class Navigator:
             raise ValueError(f"no leg active at t = {t}")
         return i
 
-    def active(self, t: float) -> Trajectory:
-        return self._legs[self._index(t)]
-
     def reference(self, t: float) -> FlatOutput:
         i = self._index(t)
         sampled = self._sampled[i]
@@ -56,11 +53,6 @@ class Navigator:
             if abs(sampled.time(k) - t) < 1e-9:  # on the grid (k * dt and k / rate may differ in the last bit)
                 return sampled.at(k)
         return self._legs[i].update(t)
-
-    @property
-    def end_time(self) -> float:
-        """Time (s) after which the last leg is stationary."""
-        return self._legs[-1].duration if self._legs else 0.0
 
     def land(self, t: float, ground_pos: np.ndarray, speed: float, accel: float = 0.5) -> Segment:
         """Replace the plan from t on by a descent from the current reference to ground_pos."""

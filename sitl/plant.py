@@ -214,9 +214,3 @@ class Plant:
         """Kinetic + gravitational potential energy of the four bodies, J."""
         T, V = energy(self.q, self.qd, self.params)
         return T + V
-
-    def generalized_inputs(self, u) -> np.ndarray:
-        """Q(q, u) of the rigid body for inputs u (no stops, no contact)."""
-        Q = np.empty(8)
-        input_forces(self.q, np.asarray(u, float), self.params, Q)
-        return Q

@@ -64,11 +64,13 @@ def _fly(args: argparse.Namespace) -> int:
     ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
                            delay_samples=args.delay_samples)
     out = Path(args.out or f"runs/{args.scenario}")
+    if args.mode == "split" and args.estimator != "ekf":
+        raise ValueError("--mode split flies with --estimator ekf (true state is in-process only for now)")
+    if args.mode == "split" and plant_af_scaled is not plant_af:
+        raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file in split mode")
     out.mkdir(parents=True, exist_ok=True)
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
     if args.mode == "split":
-        if plant_af_scaled is not plant_af:
-            raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file in split mode")
         flags = (["--no-feedforward"] if args.no_feedforward else []) + (["--no-integral"] if args.no_integral else [])
         flags += ["--delay-samples", str(args.delay_samples)]
         result = fly_split(args.scenario, out_dir=out, params=params, airframe_path=args.airframe,

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 
+from .dynamics import jit
+
 # Constant axis permutations (each is its own inverse).
 ENU_TO_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
@@ -97,12 +99,27 @@ def quat_from_R(R: np.ndarray) -> np.ndarray:
     return q if q[0] >= 0 else -q
 
 
+@jit
+def R_from_unit_quat(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion [w, x, y, z] (compiled; the EKF's kernels use it)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R = np.empty((3, 3))
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
 def R_from_quat(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a quaternion [w, x, y, z] (normalised here)."""
-    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    q = np.asarray(q, float)
+    return R_from_unit_quat(q / np.linalg.norm(q))
 
 
 @dataclass(frozen=True)

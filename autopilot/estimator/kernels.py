@@ -6,8 +6,7 @@ Nominal state x (17,), NED local frame / FRD body:
 Error state (16,): true = nominal (+) error:
     0:3 dp, 3:6 dv, 6:9 dtheta (NED, R_true = Exp(dtheta) R_est), 9:12 dbg, 12:15 dba, 15 dbaro.
 
-The quaternion algebra here duplicates coax_model.frames (R_from_quat) in compiled form; the
-convention is the same and tests/autopilot/test_ekf.py pins it against frames.
+The quaternion -> rotation map is coax_model.frames.R_from_unit_quat (compiled there).
 """
 from __future__ import annotations
 
@@ -16,25 +15,13 @@ import math
 import numpy as np
 from numba import njit
 
+from coax_model.frames import R_from_unit_quat
+
 N_NOMINAL = 17
 N_ERROR = 16
 
 
-@njit(cache=True)
-def rotation(q: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation FRD -> NED of a unit quaternion [w, x, y, z]."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    R = np.empty((3, 3))
-    R[0, 0] = 1 - 2 * (y * y + z * z)
-    R[0, 1] = 2 * (x * y - w * z)
-    R[0, 2] = 2 * (x * z + w * y)
-    R[1, 0] = 2 * (x * y + w * z)
-    R[1, 1] = 1 - 2 * (x * x + z * z)
-    R[1, 2] = 2 * (y * z - w * x)
-    R[2, 0] = 2 * (x * z - w * y)
-    R[2, 1] = 2 * (y * z + w * x)
-    R[2, 2] = 1 - 2 * (x * x + y * y)
-    return R
+rotation = R_from_unit_quat  # (3, 3) rotation FRD -> NED of a unit quaternion [w, x, y, z]
 
 
 @njit(cache=True)

@@ -1,11 +1,9 @@
 """Airframe file loading and validation."""
-import re
-
 import pytest
 
-from coax_model.airframe import DEFAULT_AIRFRAME, AirframeError, load_airframe
+from tests.airframe_checks import BASE, assert_names_key_and_file
+from coax_model.airframe import AirframeError, load_airframe
 
-BASE = DEFAULT_AIRFRAME.read_text()
 
 
 def test_default_airframe_is_the_papers():
@@ -33,13 +31,7 @@ def _write(tmp_path, text):
     (lambda s: s.replace("inertia = [0.00006, 0.00004, 0.00006]", "inertia = [0.00006, 0.00004]"), "motor.inertia"),
 ])
 def test_broken_airframe_names_key_and_file(tmp_path, edit, key):
-    text = edit(BASE)
-    assert text != BASE
-    f = _write(tmp_path, text)
-    with pytest.raises(AirframeError) as e:
-        load_airframe(f)
-    msg = str(e.value)
-    assert str(f) in msg and re.search(rf"'{re.escape(key)}", msg), msg
+    assert_names_key_and_file(tmp_path, edit(BASE), key)
 
 
 def test_not_toml_and_missing_file(tmp_path):

@@ -1,16 +1,16 @@
 """Simulated sensors: frames, noise statistics, read-out, schedule, delay, presets, seeds."""
 import dataclasses
 import math
-import re
 
 import numpy as np
 import pytest
 
-from coax_model.airframe import DEFAULT_AIRFRAME, AirframeError, NoiseModel, load_airframe
+from coax_model.airframe import NoiseModel, load_airframe
 from coax_model.frames import Home, enu_to_ned, geodetic_to_ned
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
 from sitl.plant import Plant, PlantOptions
+from tests.airframe_checks import BASE, assert_names_key_and_file
 from sitl.sensors import (PresetError, SchedulingError, SensorSuite, isa_altitude, isa_pressure,
                           sensor_config, truth_from_plant)
 from sitl.sensors.noise import GaussMarkov
@@ -349,7 +349,6 @@ def test_truth_from_plant_and_free_fall_reads_zero():
 
 # ---------------------------------------------------------------- airframe [sensors]
 
-BASE = DEFAULT_AIRFRAME.read_text()
 
 
 @pytest.mark.parametrize("edit, key", [
@@ -365,11 +364,4 @@ BASE = DEFAULT_AIRFRAME.read_text()
     (lambda s: s.split("[sensors.servo]")[0], "sensors.servo"),
 ])
 def test_broken_sensors_section_names_key_and_file(tmp_path, edit, key):
-    text = edit(BASE)
-    assert text != BASE
-    f = tmp_path / "broken.toml"
-    f.write_text(text)
-    with pytest.raises(AirframeError) as e:
-        load_airframe(f)
-    msg = str(e.value)
-    assert str(f) in msg and re.search(rf"'{re.escape(key)}'", msg), msg
+    assert_names_key_and_file(tmp_path, edit(BASE), key + "'")

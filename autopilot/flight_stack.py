@@ -59,16 +59,27 @@ class FlightStack:
         """A sensor sample (``--estimator ekf``)."""
         self.estimator.handle(sample)
 
-    def arm(self, t: float) -> tuple[bool, str]:
+    @property
+    def on_ground(self) -> bool:
+        """The land detector on the current estimate."""
+        return self.commander.on_ground(self.q[2], float(np.linalg.norm(self.qd[:3])))
+
+    def arm(self, t: float, force: bool = False) -> tuple[bool, str]:
+        """Arm if the estimator is ready and (unless forced) the vehicle is on the ground. A
+        forced arm in the air flies at once, holding the estimated position."""
         if self.estimator is not None:
             if not self.estimator.ready:
                 return False, "estimator not ready (aligning or a sensor unhealthy)"
             self.q, self.qd = self.estimator.state()
-        on_ground = self.commander.on_ground(self.q[2], float(np.linalg.norm(self.qd[:3])))
-        ok, why = self.commander.arm(t, on_ground)
+        if self.commander.armed:
+            return True, "already armed"
+        on_ground = self.on_ground
+        ok, why = self.commander.arm(t, on_ground or force)
         if ok:
             self.controller.reset()
             self.navigator.hold(t, self.q[:3].copy(), float(self.q[5]))
+            if not on_ground:
+                self.commander.takeoff()
         return ok, why
 
     def takeoff(self, t: float, height: float, climb_speed: float = 0.5, yaw: float | None = None) -> bool:
@@ -94,12 +105,13 @@ class FlightStack:
             t_from = seg.t_end
         self.navigator.append(t_from, traj)
 
-    def land(self, t: float) -> bool:
+    def land(self, t: float, speed: float | None = None) -> bool:
+        """Stop, then descend at speed (m/s; default the commander's) until the land detector
+        fires and the commander disarms."""
         if not self.commander.land():
             return False
-        ref = self.navigator.reference(t)
-        ground = np.array([ref.pos[0], ref.pos[1], self.airframe.rest_height - 0.1])
-        self.navigator.land(t, ground, self.commander.config.land_speed)
+        speed = self.commander.config.land_speed if speed is None else speed
+        self.navigator.land(t, self.airframe.rest_height - 0.1, speed)
         return True
 
     def step(self, t: float) -> np.ndarray:
@@ -117,6 +129,7 @@ class FlightStack:
             w_idle = IDLE_SPEED_FRAC * self._w_hover
             u = np.array([-kp * q[6] - kd * qd[6], -kp * q[7] - kd * qd[7], w_idle, w_idle])
             self.controller.reset(np.full(2, w_idle))
+            self.commander.update(t, q[2], float(np.linalg.norm(qd[:3])))  # the preflight auto-disarm
             return self._commanded(np.clip(u, self.controller.u_min, self.controller.u_max))
         integrate = (self.commander.phase is Phase.FLYING
                      and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)

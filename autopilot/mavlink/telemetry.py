@@ -43,7 +43,8 @@ class Snapshot:
     lat_deg: float
     lon_deg: float
     alt_amsl_m: float
-    home: frames.Home
+    home: frames.Home  # HOME_POSITION (reset at arming)
+    origin: frames.Home  # the local NED frame's origin (GPS_GLOBAL_ORIGIN), fixed
     armed: bool
     base_mode: int
     custom_mode: int
@@ -141,12 +142,13 @@ def extended_sys_state(s: Snapshot, mav):
 
 def home_position(s: Snapshot, mav):
     h = s.home
+    x, y, z = frames.geodetic_to_ned(h.lat_deg, h.lon_deg, h.alt_m, s.origin)
     return mav.home_position_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), int(round(h.alt_m * 1000)),
-                                    0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0, s.us)
+                                    float(x), float(y), float(z), (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0, s.us)
 
 
 def gps_global_origin(s: Snapshot, mav):
-    h = s.home
+    h = s.origin
     return mav.gps_global_origin_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), int(round(h.alt_m * 1000)), s.us)
 
 

@@ -57,7 +57,7 @@ def snapshot(**kw):
     home = frames.Home()
     lat, lon, alt = frames.ned_to_geodetic(pos, home)
     base = dict(t=12.3456, pos_ned=pos, vel_ned=vel, quat=quat, euler=euler, omega_frd=omega, lat_deg=lat,
-                lon_deg=lon, alt_amsl_m=alt, home=home, armed=True, base_mode=1 | 128, custom_mode=Mode.HOLD.custom_mode,
+                lon_deg=lon, alt_amsl_m=alt, home=home, origin=home, armed=True, base_mode=1 | 128, custom_mode=Mode.HOLD.custom_mode,
                 landed_state=M.MAV_LANDED_STATE_IN_AIR, sensors_healthy=dict(gyro=True, accel=True, mag=True, baro=True,
                                                                             gps=True),
                 armable=False, gps=GpsSample(12.3, lat, lon, alt, vel, 3, 0.5, 0.8, 12),

@@ -1,0 +1,71 @@
+"""The autopilot as a MAVLink vehicle (no ``--scenario``): what runs per lockstep step, and how
+the vehicle is put together from the airframe and the parameters.
+
+Per step at sim time t: the sensor samples go to the flight stack (and the MAVLink module,
+for GPS_RAW_INT), the UDP links are read and their messages handled, the vehicle steps, the
+module runs its streams, and the queued messages are sent. Everything is in sim time.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from autopilot.control.design import ControllerConfig, design
+from autopilot.flight_stack import FlightStack
+from autopilot.mavlink.link import MavlinkModule
+from autopilot.mavlink.params import CONTROLLER_PARAMS, ParamStore, controller_switches, weights_from
+from autopilot.vehicle import Vehicle
+from coax_model import wire
+from coax_model.airframe import Airframe
+from coax_model.frames import Home
+
+
+def controller_config(params, base: ControllerConfig = ControllerConfig()) -> ControllerConfig:
+    """The controller as the parameters set it (LQR weights, feedforward, integral)."""
+    return dataclasses.replace(base, weights=weights_from(params), **controller_switches(params))
+
+
+def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
+                  base: ControllerConfig = ControllerConfig(), home: Home = Home()) -> tuple[Vehicle, MavlinkModule]:
+    """The flight stack, the vehicle (modes, missions) and its MAVLink module. A change of an
+    LQR weight or switch redesigns the controller; one whose design fails is refused."""
+    stack = FlightStack(airframe, controller_config(params, base), estimator=estimator, home=home)
+    vehicle = Vehicle(stack, params, home)
+    module = MavlinkModule(vehicle, params, wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID))
+
+    def check(name: str, candidate) -> str | None:
+        if name not in CONTROLLER_PARAMS:
+            return None
+        try:
+            design(airframe, controller_config(candidate, base))
+        except Exception as e:  # noqa: BLE001 - any failure of the design refuses the value
+            return f"{name}: LQR design fails ({e.__class__.__name__})"
+        return None
+
+    def changed(name: str, _value) -> None:
+        if name in CONTROLLER_PARAMS:
+            stack.controller.redesign(airframe, controller_config(params, base))
+
+    params.add_validator(check)
+    params.subscribe(changed)
+    return vehicle, module
+
+
+class GcsLoop:
+    """One lockstep step of the vehicle with its UDP links (``endpoints``: link id -> UdpEndpoint)."""
+
+    def __init__(self, vehicle: Vehicle, module: MavlinkModule, endpoints: dict):
+        self.vehicle, self.module, self.endpoints = vehicle, module, endpoints
+
+    def step(self, t: float, samples: list):
+        stack, module = self.vehicle.stack, self.module
+        for s in samples:
+            module.observe(s)
+            stack.handle(s)
+        for link, ep in self.endpoints.items():
+            for msg in ep.receive():
+                module.handle(link, msg, t)
+        cmd = self.vehicle.step(t)
+        module.update(t, cmd)
+        for link, msg in module.drain():
+            self.endpoints[link].send(msg)
+        return cmd

@@ -1,0 +1,257 @@
+"""The vehicle's MAVLink module: everything between decoded MAVLink messages and the vehicle
+core, for any number of links (the GCS link and the API link), with no sockets and no clock.
+
+``handle(link, msg, t)`` takes one message heard on a link; ``update(t, cmd)`` runs the streams
+and forwards the vehicle's events; both queue (link, message) pairs that ``drain`` returns for
+the socket adapter to send. Replies go to the link the request came on; streams, heartbeats and
+events to every link.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from coax_model import frames
+from coax_model.dynamics import hover_input
+from coax_model.samples import GpsSample
+
+from ..battery import Battery, BatteryConfig
+from ..mission_item import MISSION
+from ..modes import MAIN_AUTO, MAIN_OFFBOARD, Mode
+from . import telemetry
+from .commands import ACCEPTED, DENIED, FAILED, command_params, set_mode, vehicle_command
+from .messages import statustext
+from .mission_transfer import MissionProtocol, MissionStore
+from .params import ParamProtocol, ParamStore
+from .streams import API_RATES_HZ, GCS_RATES_HZ, Streams
+
+M = mavlink
+GCS, API = 0, 1  # link ids
+LINK_RATES = {GCS: GCS_RATES_HZ, API: API_RATES_HZ}
+MODULE_COMMANDS = (M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAV_CMD_REQUEST_MESSAGE,
+                   M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, M.MAV_CMD_REQUEST_PROTOCOL_VERSION,
+                   M.MAV_CMD_GET_HOME_POSITION)
+SEVERITY_WARNING = M.MAV_SEVERITY_WARNING
+EKF_FLAGS_OK = (M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT
+                | M.ESTIMATOR_POS_HORIZ_REL | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_POS_VERT_ABS
+                | M.ESTIMATOR_PRED_POS_HORIZ_REL | M.ESTIMATOR_PRED_POS_HORIZ_ABS)
+# type_mask bits of SET_POSITION_TARGET_LOCAL_NED
+IGNORE_POS, IGNORE_VEL, IGNORE_ACC, IGNORE_YAW = 0b111, 0b111000, 0b111000000, 1024
+
+
+@dataclass
+class Peer:
+    """Who spoke on a link (for routing mission replies)."""
+    link: int
+    sysid: int
+    compid: int
+
+
+class MavlinkModule:
+    def __init__(self, vehicle, params: ParamStore, mav: mavlink.MAVLink, links=(GCS, API),
+                 battery: BatteryConfig = BatteryConfig()):
+        self.vehicle, self.params, self.mav = vehicle, params, mav
+        self.sysid, self.compid = mav.srcSystem, mav.srcComponent
+        self.param_protocol = ParamProtocol(params, mav)
+        self.missions = MissionStore()
+        self.mission_protocol = MissionProtocol(self.missions, mav, on_change=self._mission_changed,
+                                                on_set_current=vehicle.set_current)
+        available = set(telemetry.BUILDERS)
+        self.streams = {link: Streams(LINK_RATES[link], available) for link in links}
+        self.links = tuple(links)
+        stack = vehicle.stack
+        self.battery = Battery(battery, stack.airframe.total_mass, float(hover_input(stack.airframe)[2]))
+        self._peers: dict[tuple[int, int], Peer] = {}
+        self._param_peer: Peer | None = None
+        self._state_key: tuple = ()  # what clients read from HEARTBEAT / MISSION_CURRENT / EXTENDED_SYS_STATE
+        self.outbox: list[tuple[int, object]] = []
+        self.cmd = np.zeros(4)
+        self.gps: GpsSample | None = None
+        self.t = 0.0
+
+    # --- input ------------------------------------------------------------------------------
+    def observe(self, sample) -> None:
+        """A sensor sample the vehicle sees (kept for GPS_RAW_INT)."""
+        if isinstance(sample, GpsSample):
+            self.gps = sample
+
+    def _for_us(self, msg) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        return ts in (0, self.sysid) and tc in (0, self.compid)
+
+    def handle(self, link: int, msg, t: float) -> None:
+        """One message heard on ``link`` at sim time t."""
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if src == (self.sysid, self.compid) or msg.get_type() == "BAD_DATA":
+            return
+        self._peers[src] = Peer(link, *src)
+        name = msg.get_type()
+        if name.startswith("PARAM_"):
+            if name == "PARAM_REQUEST_LIST":
+                self._param_peer = self._peers[src]
+            self._reply(link, self.param_protocol.handle(msg))
+        elif name.startswith("MISSION_"):
+            self._route(self.mission_protocol.handle(msg, t, src), link)
+        elif name in ("COMMAND_LONG", "COMMAND_INT"):
+            if self._for_us(msg):
+                self._command(link, msg, t)
+        elif name == "SET_MODE":
+            if msg.target_system in (0, self.sysid):
+                result, why = set_mode(self.vehicle, t, msg.base_mode, (msg.custom_mode >> 16) & 0xFF,
+                                       (msg.custom_mode >> 24) & 0xFF)
+                if result != ACCEPTED:
+                    self._say(why)
+        elif name == "SET_POSITION_TARGET_LOCAL_NED":
+            if self._for_us(msg):
+                self._setpoint(msg, t)
+        elif name == "TIMESYNC":
+            if msg.tc1 == 0:
+                self._reply(link, [self.mav.timesync_encode(int(round(t * 1e9)), msg.ts1)])
+
+    def _command(self, link: int, msg, t: float) -> None:
+        cmd = msg.command
+        p = command_params(msg, self.vehicle.home.alt_m)
+        after: list = []
+        if cmd in MODULE_COMMANDS:
+            result, why, after = self._module_command(link, cmd, p, t)
+        else:
+            result, why = vehicle_command(self.vehicle, t, cmd, p)
+        self._reply(link, [self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())])
+        if why and result != ACCEPTED:
+            self._say(why)
+        self._reply(link, after)
+
+    def _module_command(self, link: int, cmd: int, p: list[float], t: float):
+        """Commands the MAVLink module answers itself (PX4's MavlinkReceiver)."""
+        if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            ok = math.isfinite(p[0]) and self.streams[link].set_interval(int(p[0]), p[1] if math.isfinite(p[1]) else 0)
+            return (ACCEPTED, "", []) if ok else (FAILED, f"no stream for message {p[0]:g}", [])
+        if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
+            msg_id = int(p[0]) if math.isfinite(p[0]) else -1
+            return ACCEPTED, "", [self.mav.message_interval_encode(msg_id, self.streams[link].interval_us(msg_id))]
+        msg_id = {M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+                  M.MAV_CMD_REQUEST_PROTOCOL_VERSION: 300,
+                  M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd)
+        if msg_id is None:  # REQUEST_MESSAGE
+            msg_id = int(p[0]) if math.isfinite(p[0]) else -1
+        builder = telemetry.BUILDERS.get(msg_id)
+        if builder is None:
+            return DENIED, f"message {msg_id} not available", []
+        return ACCEPTED, "", [builder(self.snapshot(t), self.mav)]
+
+    def _setpoint(self, msg, t: float) -> None:
+        if msg.coordinate_frame not in (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED):
+            return
+        mask = msg.type_mask
+        rot = np.eye(3)
+        if msg.coordinate_frame == M.MAV_FRAME_BODY_NED:  # vectors in NED turned by the heading
+            c, s = math.cos(self.snapshot(t).euler[2]), math.sin(self.snapshot(t).euler[2])
+            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        vec = lambda *v: rot @ np.array(v, dtype=float)  # noqa: E731
+        self.vehicle.offboard_setpoint(
+            t, pos_ned=None if mask & IGNORE_POS else np.array([msg.x, msg.y, msg.z], dtype=float),
+            vel_ned=None if mask & IGNORE_VEL else vec(msg.vx, msg.vy, msg.vz),
+            acc_ned=None if mask & IGNORE_ACC else vec(msg.afx, msg.afy, msg.afz),
+            yaw_rad=None if mask & IGNORE_YAW else float(msg.yaw))
+
+    def _mission_changed(self, mission_type: int, items) -> None:
+        if mission_type == MISSION:
+            self.vehicle.set_mission(list(items))
+
+    # --- output -----------------------------------------------------------------------------
+    def _reply(self, link: int, msgs) -> None:
+        self.outbox.extend((link, m) for m in msgs)
+
+    def _route(self, pairs, default_link: int) -> None:
+        for m, dest in pairs:
+            peer = self._peers.get(tuple(dest)) if dest is not None else None
+            self.outbox.append((peer.link if peer else default_link, m))
+
+    def _broadcast(self, msg) -> None:
+        self.outbox.extend((link, msg) for link in self.links)
+
+    def _say(self, text: str, severity: int = SEVERITY_WARNING) -> None:
+        self._broadcast(statustext(self.mav, severity, text))
+
+    def drain(self) -> list[tuple[int, object]]:
+        out, self.outbox = self.outbox, []
+        return out
+
+    def update(self, t: float, cmd: np.ndarray) -> None:
+        """After the vehicle's step at t with command cmd: events, timers, due streams."""
+        self.t, self.cmd = t, cmd
+        changed = False
+        for kind, value in self.vehicle.events():
+            if kind == "statustext":
+                self._say(value[1], value[0])
+            elif kind == "reached":
+                self._broadcast(self.mav.mission_item_reached_encode(value))
+            elif kind in ("current", "mode", "armed"):
+                changed = True
+        v = self.vehicle
+        key = (v.mission_seq, v.mission_state, v.mode, v.armed, v.landed_state)
+        changed = changed or key != self._state_key
+        self._state_key = key
+        self._route(self.mission_protocol.poll(t), GCS)
+        self._reply(self._param_link(), self.param_protocol.poll())
+        due = {link: self.streams[link].due(t) for link in self.links}
+        if changed:  # mode, arming, landed state, mission progress: tell the clients at once
+            extra = [M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_MISSION_CURRENT, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE]
+            for link in self.links:
+                due[link] = list(dict.fromkeys(due[link] + extra))
+        if any(due.values()):
+            snap = self.snapshot(t)
+            built: dict[int, object] = {}
+            for link, ids in due.items():
+                for msg_id in ids:
+                    if msg_id not in built:
+                        built[msg_id] = telemetry.BUILDERS[msg_id](snap, self.mav)
+                    self.outbox.append((link, built[msg_id]))
+
+    def _param_link(self) -> int:
+        """Parameter dumps go to the link that asked last (ParamProtocol has one dump at a time)."""
+        return self._param_peer.link if self._param_peer else GCS
+
+    # --- state ------------------------------------------------------------------------------
+    def snapshot(self, t: float) -> telemetry.Snapshot:
+        v = self.vehicle
+        stack = v.stack
+        pos, vel, quat, euler, omega = telemetry.paper_to_ned(stack.q, stack.qd)
+        lat, lon, alt = frames.ned_to_geodetic(pos, v.origin)
+        est = stack.estimator
+        healthy = {"gyro": True, "accel": True, "mag": True, "baro": True, "gps": self.gps is not None or est is None}
+        ratios, accuracy, flags = (0.0, 0.0, 0.0, 0.0), (0.0, 0.0), EKF_FLAGS_OK
+        if est is not None:
+            h = est.ekf.health
+            healthy.update(mag=h.mag.health.value == "ok", baro=h.baro.health.value == "ok",
+                           gps=h.gps.health.value == "ok")
+            if est.ekf.aligned:
+                e = est.ekf.estimate
+                inn = e.innovations
+                r = lambda k: float(inn[k].test_ratio) if k in inn else 0.0  # noqa: E731
+                ratios = (r("gps_vel"), r("gps_pos"), r("baro"), r("mag"))
+                accuracy = (float(math.sqrt(e.cov_diag[0] + e.cov_diag[1])), float(math.sqrt(e.cov_diag[2])))
+            else:
+                flags = 0
+        self.battery.update(t, self.cmd[2:] if v.armed else np.zeros(2))
+        mode: Mode = v.mode
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if v.armed else 0)
+        if mode.value[0] in (MAIN_AUTO, MAIN_OFFBOARD):
+            base |= M.MAV_MODE_FLAG_AUTO_ENABLED | M.MAV_MODE_FLAG_GUIDED_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+        else:
+            base |= M.MAV_MODE_FLAG_STABILIZE_ENABLED | M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        limits = np.maximum(np.abs(stack.controller.u_min), np.abs(stack.controller.u_max))
+        return telemetry.Snapshot(
+            t=t, pos_ned=pos, vel_ned=vel, quat=quat, euler=euler, omega_frd=omega, lat_deg=lat, lon_deg=lon,
+            alt_amsl_m=alt, home=v.home, origin=v.origin, armed=v.armed, base_mode=base, custom_mode=mode.custom_mode,
+            landed_state=v.landed_state, sensors_healthy=healthy,
+            armable=not v.armed and (est is None or est.ready), gps=self.gps, actuators=np.asarray(self.cmd, float),
+            actuator_limits=limits, battery_v=self.battery.voltage_v, battery_a=self.battery.current_a,
+            battery_remaining=self.battery.remaining, battery_used_mah=self.battery.used_mah,
+            mission_seq=v.mission_seq, mission_total=len(self.missions.items(MISSION)),
+            mission_state=v.mission_state, mission_mode=1 if mode is Mode.MISSION else 0,
+            est_ratios=ratios, est_accuracy=accuracy, est_flags=flags)

@@ -1,0 +1,83 @@
+"""UDP sockets of the GCS and API links (PX4 SITL's ports), around ``MavlinkModule``.
+
+Each endpoint is bound to (host, local_port) and sends to the remote address, which follows
+whoever spoke last on it (so QGroundControl on 14550, MAVSDK ``udpin://0.0.0.0:14540`` and a
+pymavlink ``udpout:`` client are all answered from the socket they spoke to). Reads are
+non-blocking and whole-datagram; malformed bytes are dropped by pymavlink's robust parser.
+"""
+from __future__ import annotations
+
+import socket
+from typing import Callable
+
+from coax_model import wire
+
+from .link import API, GCS
+from .messages import API_BASE_PORT, API_LOCAL_BASE_PORT, GCS_BASE_PORT, GCS_LOCAL_BASE_PORT
+
+
+class UdpEndpoint:
+    def __init__(self, sysid: int, compid: int, bind: tuple[str, int], remote: tuple[str, int],
+                 tap: Callable[[bytes], None] | None = None):
+        self.mav = wire.new_mavlink(sysid, compid)
+        self.mav.robust_parsing = True
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.sock.bind(bind)
+        self.sock.setblocking(False)
+        self.remote = remote
+        self.tap = tap  # sees every datagram sent and received (the .tlog recorder)
+        self.bad = 0  # malformed frames dropped
+
+    def receive(self) -> list:
+        """Every message waiting on the socket (BAD_DATA counted and dropped)."""
+        out = []
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except (BlockingIOError, InterruptedError):
+                return out
+            except ConnectionError:  # ICMP port unreachable from an earlier send: nobody listening yet
+                continue
+            if self.tap is not None:
+                self.tap(data)
+            try:
+                msgs = self.mav.parse_buffer(data) or []
+            except Exception:  # noqa: BLE001 - hostile input must never stop the vehicle
+                self.bad += 1
+                self.mav = _fresh_parser(self.mav)
+                continue
+            good = [m for m in msgs if m.get_type() != "BAD_DATA"]
+            self.bad += len(msgs) - len(good)
+            if good:
+                self.remote = addr
+            out.extend(good)
+
+    def send(self, msg) -> None:
+        data = msg.pack(self.mav)
+        if self.tap is not None:
+            self.tap(data)
+        try:
+            self.sock.sendto(data, self.remote)
+        except OSError:  # nobody listening (yet): UDP telemetry is best effort
+            pass
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def _fresh_parser(old):
+    """A new parser with the same identity and sequence after a parse error."""
+    mav = wire.new_mavlink(old.srcSystem, old.srcComponent)
+    mav.robust_parsing = True
+    mav.seq = old.seq
+    return mav
+
+
+def open_links(instance: int, sysid: int, compid: int, host: str = "127.0.0.1",
+               tap: Callable[[int, bytes], None] | None = None) -> dict[int, UdpEndpoint]:
+    """PX4 SITL's GCS link (18570+i -> 14550) and API link (14580+i -> 14540+i) on host."""
+    ends = {GCS: ((host, GCS_LOCAL_BASE_PORT + instance), ("127.0.0.1", GCS_BASE_PORT)),
+            API: ((host, API_LOCAL_BASE_PORT + instance), ("127.0.0.1", API_BASE_PORT + instance))}
+    return {link: UdpEndpoint(sysid, compid, bind, remote, None if tap is None else (lambda d, link=link: tap(link, d)))
+            for link, (bind, remote) in ends.items()}

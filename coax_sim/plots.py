@@ -1,80 +1,242 @@
-"""Figures of a flight (PNG): 3-D path, position against the reference, attitude, inputs.
+"""The paper's figures of a flight, one function per figure.
 
-Input: a ``FlightData`` saved as ``flight.npz`` by ``coax-sim fly``. Frames: W z-up, SI units.
+Input: any object with ``FlightData``'s fields (``coax_sim.runner.FlightData``, a
+``LoggedFlight`` read back from the ULog, or ``load`` of a ``flight.npz``). Frames: W z-up (x
+east, y north), angles as the paper's ZYX Euler angles; raw IMU in body FRD. SI units, angles
+in deg. Every time-axis panel spans the flight, t[0] to t[-1].
 """
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, Callable, NamedTuple
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
+from coax_model import frames  # noqa: E402
 from coax_model.airframe import Airframe  # noqa: E402
+from coax_model.dynamics import jit  # noqa: E402
+from coax_model.kinematics import euler_rate_matrix_into  # noqa: E402
+
+REF, TRUTH, EST, RAW = dict(color="k", ls="--", lw=1.0), dict(color="C0", lw=1.3), \
+    dict(color="C1", lw=1.0, ls=(0, (4, 2))), dict(color="0.6", lw=0.6)
+AXES = ("x east [m]", "y north [m]", "z up [m]")
+ANGLES = ("roll phi [deg]", "pitch theta [deg]", "yaw psi [deg]")
+ENVELOPE_BUCKETS = 1200  # a long series is drawn as its min and max per bucket (~ a pixel column)
 
 
-def load(path: str | Path) -> dict[str, np.ndarray]:
+class Limits(NamedTuple):
+    """Actuator saturation limits drawn on the control-signal figure."""
+    tau_max: float  # servo torque, N m
+    w_max: float  # rotor speed, rad/s
+
+    @classmethod
+    def of(cls, airframe: Airframe) -> Limits:
+        return cls(airframe.servo.tau_max, airframe.rotor.w_max)
+
+
+def load(path: str | Path) -> SimpleNamespace:
+    """A ``flight.npz`` (``FlightData.save``) with attribute access."""
     with np.load(path, allow_pickle=False) as f:
-        return {k: f[k] for k in f.files}
+        return SimpleNamespace(**{k: f[k] for k in f.files})
 
 
-def plot_flight(data: dict[str, np.ndarray], airframe: Airframe, out_dir: str | Path) -> list[Path]:
-    """Write the figures into out_dir; returns their paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    t, X, ref, u = data["t"], data["truth"], data["reference"], data["applied"]
-    written = []
+def has_sensors(data: Any) -> bool:
+    """An EKF flight: raw sensors and an estimate that is not the truth."""
+    return len(data.imu) > 0
 
+
+def envelope(t: np.ndarray, y: np.ndarray, buckets: int = ENVELOPE_BUCKETS) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) reduced to the minimum and maximum of each of ``buckets`` runs, in time order:
+    the same picture and exactly the same data range, at a fraction of the drawing cost.
+    NaN samples are skipped unless a whole run is NaN (the gap stays)."""
+    n = len(y)
+    size = -(-n // buckets)
+    if size <= 2:
+        return t, y
+    pad = np.full(buckets * size - n, np.nan)
+    runs = np.concatenate([y, pad]).reshape(buckets, size)
+    nan = np.isnan(runs)
+    start = np.arange(buckets) * size
+    lo = start + np.argmin(np.where(nan, np.inf, runs), axis=1)
+    hi = start + np.argmax(np.where(nan, -np.inf, runs), axis=1)
+    idx = np.sort(np.column_stack([lo, hi]), axis=1).ravel()
+    idx = idx[idx < n]
+    return t[idx], y[idx]
+
+
+def _line(ax, t: np.ndarray, y: np.ndarray, **style) -> None:
+    ax.plot(*envelope(t, y), **style)
+
+
+def _panels(data: Any, n: int, title: str, height: float = 2.3) -> tuple[Figure, np.ndarray]:
+    h = 0.9 + height * n  # inches; fixed margins (a tight layout would cost a draw per figure)
+    fig, axs = plt.subplots(n, 1, sharex=True, figsize=(8, h), squeeze=False)
+    fig.subplots_adjust(left=0.1, right=0.97, top=1 - 0.4 / h, bottom=0.5 / h, hspace=0.12)
+    axs = axs[:, 0]
+    axs[0].set_title(title)
+    axs[0].set_xlim(data.t[0], data.t[-1])  # shared by every panel
+    axs[-1].set_xlabel("time [s]")
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    return fig, axs
+
+
+def _legend(axs) -> None:
+    for ax in axs:
+        ax.legend(loc="best", fontsize=8)
+
+
+def trajectory_3d(data: Any, limits: Limits) -> Figure:
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], "k--", lw=1, label="reference")
-    ax.plot(X[:, 0], X[:, 1], X[:, 2], "C0", lw=1.5, label="vehicle (truth)")
-    ax.set_xlabel("x east [m]")
-    ax.set_ylabel("y north [m]")
-    ax.set_zlabel("z up [m]")
+    ref, X = data.reference, data.truth
+    ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], label="reference", **REF)
+    ax.plot(X[:, 0], X[:, 1], X[:, 2], label="truth", **TRUTH)
+    if has_sensors(data):
+        E = data.estimate
+        ax.plot(E[:, 0], E[:, 1], E[:, 2], label="EKF estimate", **EST)
+    ax.set_xlabel(AXES[0])
+    ax.set_ylabel(AXES[1])
+    ax.set_zlabel(AXES[2])
+    ax.set_title("3-D trajectory")
     ax.legend()
-    written.append(_save(fig, out / "trajectory_3d.png"))
+    return fig
 
-    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
+
+def _against_reference(data: Any, cols: range, ref: np.ndarray, labels, title: str, scale=1.0) -> Figure:
+    fig, axs = _panels(data, 3, title)
+    for ax, i, r, label in zip(axs, cols, ref.T, labels):
+        _line(ax, data.t, scale * r, label="reference", **REF)
+        _line(ax, data.t, scale * data.truth[:, i], label="truth", **TRUTH)
+        if has_sensors(data):
+            _line(ax, data.t, scale * data.estimate[:, i], label="EKF estimate", **EST)
+        ax.set_ylabel(label)
+    _legend(axs[:1])
+    return fig
+
+
+def position(data: Any, limits: Limits) -> Figure:
+    return _against_reference(data, range(3), data.reference[:, :3], AXES, "Position")
+
+
+def attitude(data: Any, limits: Limits) -> Figure:
+    return _against_reference(data, range(3, 6), data.q_ref[:, 3:6], ANGLES, "Attitude", np.degrees(1.0))
+
+
+def controls(data: Any, limits: Limits) -> Figure:
+    fig, axs = _panels(data, 4, "Control signals (commanded, and as the plant applied them)", 1.8)
+    for ax, i, name, unit in zip(axs, range(4), ("tau_p", "tau_r", "w1", "w2"), ("N m", "N m", "rad/s", "rad/s")):
+        _line(ax, data.t, data.command[:, i], label="commanded", color="C0", lw=0.8)
+        _line(ax, data.t, data.applied[:, i], label="applied", color="C3", lw=0.8, ls="--")
+        lo, hi = (-limits.tau_max, limits.tau_max) if i < 2 else (0.0, limits.w_max)
+        for v in (lo, hi):
+            ax.axhline(v, color="r", ls=":", lw=1, label="limit" if v == hi else None)
+        ax.set_ylabel(f"{name} [{unit}]")
+    _legend(axs[:1])
+    return fig
+
+
+@jit
+def _body_rates_flu(q: np.ndarray, qd: np.ndarray, out: np.ndarray) -> None:
+    E = np.empty((3, 3))
+    for k in range(q.shape[0]):
+        euler_rate_matrix_into(q[k, 3], q[k, 4], E)
+        out[k] = E @ qd[k, 3:6]
+
+
+def body_rates_frd(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """(n, 3) body rates, FRD rad/s, of paper states (n, 8) and rates: omega_B = E(phi, theta)
+    [phi_dot, theta_dot, psi_dot]."""
+    out = np.empty((len(q), 3))
+    _body_rates_flu(np.ascontiguousarray(q), np.ascontiguousarray(qd), out)
+    return frames.flu_to_frd(out)
+
+
+def imu(data: Any, limits: Limits) -> Figure:
+    fig, axs = _panels(data, 6, "Raw IMU (FRD) against the EKF's estimate", 1.5)
+    t_imu = data.imu[:, 0]
+    est, tru = body_rates_frd(data.estimate[:, :8], data.estimate[:, 8:]), body_rates_frd(data.truth[:, :8], data.truth[:, 8:])
+    for k, axis in enumerate("xyz"):
+        ax = axs[k]
+        _line(ax, t_imu, np.degrees(data.imu[:, 4 + k]), label="gyro (raw)", **RAW)
+        _line(ax, data.t, np.degrees(tru[:, k]), label="truth", **TRUTH)
+        _line(ax, data.t, np.degrees(est[:, k]), label="EKF estimate", **EST)
+        ax.set_ylabel(f"gyro {axis} [deg/s]")
+        _line(axs[3 + k], t_imu, data.imu[:, 1 + k], label="accelerometer (raw)", **RAW)
+        axs[3 + k].set_ylabel(f"accel {axis} [m/s²]")
+    _legend(axs[[0, 3]])
+    return fig
+
+
+def gps_baro(data: Any, limits: Limits) -> Figure:
+    fig, axs = _panels(data, 3, "GPS and baro against the fused estimate (W)")
+    for i, ax in enumerate(axs):
+        ax.plot(data.gps[:, 0], data.gps[:, 1 + i], ".", ms=2.5, color="C2", label="GPS (valid time)")
+        if i == 2:
+            _line(ax, data.baro[:, 0], data.baro[:, 1], color="C4", lw=0.5, alpha=0.7, label="baro height")
+        _line(ax, data.t, data.truth[:, i], label="truth", **TRUTH)
+        _line(ax, data.t, data.estimate[:, i], label="EKF estimate", **EST)
+        ax.set_ylabel(AXES[i])
+    _legend(axs[[0, 2]])
+    return fig
+
+
+def tracking_error(data: Any, limits: Limits) -> Figure:
+    fig, axs = _panels(data, 2, "Tracking error: truth minus reference (shaded: metrics window)")
+    err = data.truth[:, :3] - data.reference[:, :3]
+    _line(axs[0], data.t, np.linalg.norm(err, axis=1), color="k", lw=1, label="|error|")
+    axs[0].set_ylabel("position error [m]")
     for i, name in enumerate("xyz"):
-        axs[i].plot(t, ref[:, i], "k--", lw=1, label="reference")
-        axs[i].plot(t, X[:, i], "C0", lw=1.2, label="truth")
-        axs[i].set_ylabel(f"{name} [m]")
-    axs[0].legend(loc="best")
-    axs[-1].set_xlabel("time [s]")
-    written.append(_save(fig, out / "position.png"))
+        _line(axs[1], data.t, err[:, i], lw=0.9, label=f"{name} error")
+    axs[1].set_ylabel("per axis [m]")
+    for ax in axs:
+        ax.axvspan(*data.tracking, color="C2", alpha=0.08)
+    _legend(axs)
+    return fig
 
-    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
-    for i, name in enumerate(("roll phi", "pitch theta", "yaw psi")):
-        axs[i].plot(t, np.degrees(data["q_ref"][:, 3 + i]), "k--", lw=1, label="reference")
-        axs[i].plot(t, np.degrees(X[:, 3 + i]), "C1", lw=1.2, label="truth")
-        axs[i].set_ylabel(f"{name} [deg]")
-    axs[0].legend(loc="best")
-    axs[-1].set_xlabel("time [s]")
-    written.append(_save(fig, out / "attitude.png"))
 
-    fig, axs = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
-    tau_max, w_max = airframe.servo.tau_max, airframe.rotor.w_max
-    axs[0].plot(t, u[:, 0], label="tau_p")
-    axs[0].plot(t, u[:, 1], label="tau_r")
-    for s in (-1, 1):
-        axs[0].axhline(s * tau_max, color="r", ls=":", lw=1)
-    axs[0].set_ylabel("servo torque [N m]")
-    axs[1].plot(t, u[:, 2], label="w1")
-    axs[1].plot(t, u[:, 3], label="w2")
-    axs[1].axhline(w_max, color="r", ls=":", lw=1, label="limits")
-    axs[1].set_ylabel("rotor speed [rad/s]")
-    axs[1].set_xlabel("time [s]")
-    for a in axs:
-        a.legend(loc="best")
-    written.append(_save(fig, out / "inputs.png"))
+def estimation_error(data: Any, limits: Limits) -> Figure:
+    fig, axs = _panels(data, 3, "Estimation error: EKF minus truth (W)")
+    d = data.estimate - data.truth[:, :16]
+    d[:, 5] = (d[:, 5] + np.pi) % (2 * np.pi) - np.pi
+    groups = ((0, "position [m]", 1.0, "xyz"), (8, "velocity [m/s]", 1.0, ("vx", "vy", "vz")),
+              (3, "attitude [deg]", np.degrees(1.0), ("roll", "pitch", "yaw")))
+    for ax, (i, ylabel, scale, names) in zip(axs, groups):
+        for k, name in enumerate(names):
+            _line(ax, data.t, scale * d[:, i + k], lw=0.9, label=name)
+        ax.set_ylabel(ylabel)
+    _legend(axs)
+    return fig
+
+
+FIGURES: dict[str, Callable[[Any, Limits], Figure]] = {
+    "trajectory_3d": trajectory_3d, "position": position, "attitude": attitude, "controls": controls,
+    "tracking_error": tracking_error}
+SENSOR_FIGURES: dict[str, Callable[[Any, Limits], Figure]] = {
+    "imu": imu, "gps_baro": gps_baro, "estimation_error": estimation_error}
+
+
+def figures(data: Any, limits: Limits) -> dict[str, Figure]:
+    """Every figure of the flight (the sensor ones only for EKF flights), by file stem."""
+    makers = {**FIGURES, **(SENSOR_FIGURES if has_sensors(data) else {})}
+    return {name: make(data, limits) for name, make in makers.items()}
+
+
+def plot_flight(data: Any, limits: Limits | Airframe, out_dir: str | Path, svg: bool = False) -> list[Path]:
+    """Write the figures into out_dir as PNG (and SVG); returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    limits = Limits.of(limits) if isinstance(limits, Airframe) else limits
+    written = []
+    for name, fig in figures(data, limits).items():
+        for ext in ("png", "svg") if svg else ("png",):
+            fig.savefig(out / f"{name}.{ext}", dpi=110)
+            written.append(out / f"{name}.{ext}")
+        plt.close(fig)
     return written
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

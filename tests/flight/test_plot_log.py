@@ -1,0 +1,125 @@
+"""coax-sim plot: the figures of a flight log exist, draw the log's data (same ranges, same time
+axis, the actuator limits), and summary.md holds the flight's metrics."""
+from __future__ import annotations
+
+import argparse
+import re
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from pyulog import ULog
+
+from autopilot.logger.flight_ulog import read_flight, write_flight
+from coax_model.airframe import load_airframe
+from coax_sim import plots
+from coax_sim.plot_log import add_plot_parser, plot_log
+from coax_sim.runner import fly
+
+AF = load_airframe()
+STEMS = ("trajectory_3d", "position", "attitude", "controls", "tracking_error", "imu", "gps_baro",
+         "estimation_error")
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory):
+    result = fly("takeoff", plant_airframe=AF, estimator="ekf", seed=2)
+    path = tmp_path_factory.mktemp("plot") / "flight.ulg"
+    write_flight(result.data, path, {}, {"scenario": "takeoff", "seed": 2, "estimator": "ekf"}, airframe=AF)
+    topics = {d.name: d.data for d in ULog(str(path)).data_list}
+    return result, path, topics
+
+
+def _lines(fig, label: str) -> list:
+    return [line for ax in fig.axes for line in ax.get_lines() if line.get_label() == label]
+
+
+def _span(lines) -> tuple[float, float]:
+    y = np.concatenate([np.asarray(line.get_ydata(), float) for line in lines])
+    return float(np.nanmin(y)), float(np.nanmax(y))
+
+
+def test_every_figure_and_the_summary_are_written(logged, tmp_path):
+    _, path, _ = logged
+    written = plot_log(path, tmp_path, svg=True)
+    assert sorted(p.name for p in written) == sorted([f"{s}.{e}" for s in STEMS for e in ("png", "svg")] + ["summary.md"])
+    for p in written:
+        assert p.stat().st_size > (20_000 if p.suffix == ".png" else 300), p
+
+
+def test_figures_draw_the_logs_data(logged):
+    _, path, topics = logged
+    figs = plots.figures(read_flight(path), plots.Limits(AF.servo.tau_max, AF.rotor.w_max))
+    try:
+        assert set(figs) == set(STEMS)
+        t = topics["coax_state_estimate"]["timestamp"] / 1e6
+        for name, fig in figs.items():  # one time axis: the whole flight on every panel
+            if name != "trajectory_3d":
+                for ax in fig.axes:
+                    assert ax.get_xlim() == (t[0], t[-1]), name
+                    assert ax.get_xlabel() in ("", "time [s]") and ax.get_ylabel(), name
+        gt = topics["coax_state_groundtruth"]
+        x_truth = _lines(figs["position"], "truth")[0]  # panel x east: W x = NED east = the log's q[0]
+        assert _span([x_truth]) == (gt["q[0]"].min(), gt["q[0]"].max())
+        z_truth = figs["position"].axes[2].get_lines()[1]
+        assert _span([z_truth]) == (gt["q[2]"].min(), gt["q[2]"].max()) and gt["q[2]"].max() > 1.0
+        yaw = figs["attitude"].axes[2].get_lines()[1]
+        assert _span([yaw]) == pytest.approx(np.degrees((gt["q[5]"].min(), gt["q[5]"].max())))
+        cmd = topics["coax_actuator_command"]
+        controls = figs["controls"]
+        for ax, field in zip(controls.axes, ("tau_p", "tau_r", "w1", "w2")):
+            assert _span(ax.get_lines()[:1]) == (cmd[field].min(), cmd[field].max())
+        limits = sorted(line.get_ydata()[0] for line in controls.axes[0].get_lines()[2:])
+        assert limits == [-AF.servo.tau_max, AF.servo.tau_max]
+        assert _span(_lines(figs["imu"], "gyro (raw)")) == pytest.approx(
+            np.degrees(_span_of(topics["sensor_combined"], "gyro_rad")))
+        gps = _lines(figs["gps_baro"], "GPS (valid time)")
+        assert len(gps[0].get_xdata()) == len(topics["vehicle_gps_position"]["timestamp"])
+        est = topics["coax_state_estimate"]
+        err = _lines(figs["estimation_error"], "z")[0]
+        assert _span([err]) == _span_from(est["q[2]"] - gt["q[2]"])
+    finally:
+        for fig in figs.values():
+            plt.close(fig)
+
+
+def _span_of(data: dict, name: str) -> tuple[float, float]:
+    a = np.column_stack([data[f"{name}[{i}]"] for i in range(3)]).astype(float)
+    return float(a.min()), float(a.max())
+
+
+def _span_from(a: np.ndarray) -> tuple[float, float]:
+    return float(np.nanmin(a)), float(np.nanmax(a))
+
+
+def test_envelope_keeps_the_extremes_and_the_gaps():
+    t = np.arange(100_000) * 1e-3
+    y = np.sin(t) + np.random.default_rng(0).normal(0, 0.1, t.size)
+    y[:5000] = np.nan
+    te, ye = plots.envelope(t, y)
+    assert len(te) <= 2 * plots.ENVELOPE_BUCKETS and np.all(np.diff(te) >= 0)
+    assert (np.nanmin(ye), np.nanmax(ye)) == (np.nanmin(y), np.nanmax(y))
+    assert np.isnan(ye[0]) and not np.isnan(ye[-1])
+
+
+def test_summary_has_the_flights_metrics(logged, tmp_path):
+    result, path, _ = logged
+    plot_log(path, tmp_path, svg=False)
+    text = (tmp_path / "summary.md").read_text()
+    table = dict(re.findall(r"^\| (\w+) \| (.+) \|$", text, re.M))
+    assert (table["scenario"], table["seed"], table["estimator"], table["coax_airframe"]) == ("takeoff", "2", "ekf", AF.name)
+    assert float(table["sim_time_s"]) == pytest.approx(result.metrics["sim_time_s"], rel=1e-6)
+    for key in ("rms_pos_err_m", "max_pos_err_m", "rms_alt_err_m", "rms_att_err_deg", "servo_sat_fraction",
+                "ekf_rms_pos_err_m", "ekf_rms_vel_err_mps", "ekf_rms_yaw_err_deg", "gps_rms_horiz_err_m",
+                "baro_rms_err_m"):
+        assert float(table[key]) == pytest.approx(result.metrics[key], rel=1e-5, abs=1e-12), key
+    assert table["landed_and_disarmed"] == str(result.metrics["landed_and_disarmed"])
+
+
+def test_plot_command_defaults_to_the_logs_folder(logged):
+    _, path, _ = logged
+    parser = argparse.ArgumentParser()
+    add_plot_parser(parser.add_subparsers())
+    args = parser.parse_args(["plot", str(path), "--no-svg"])
+    assert args.func(args) == 0
+    assert (path.parent / "summary.md").exists() and (path.parent / "controls.png").exists()

@@ -44,7 +44,12 @@ def _add_fly(sub) -> None:
                    help="inprocess: one loop in this process; split: coax-sitl + coax-autopilot over "
                         "the PX4 simulator protocol (lockstep)")
     p.add_argument("--instance", type=int, default=0, help="split: TCP port 4560 + instance")
-    p.add_argument("--speed-factor", type=float, default=0.0, help="split: sim time / wall time (0: as fast as possible)")
+    p.add_argument("--speed-factor", type=float, default=None,
+                   help="split: sim time / wall time (0: as fast as lockstep allows; default 0, 10 with --via mavsdk)")
+    p.add_argument("--via", choices=("script", "mavsdk"), default="script",
+                   help="split: script = the autopilot plays the scenario itself; mavsdk = its gcs_script flies "
+                        "it through MAVSDK (uploads a mission, arms, starts it) and the flight is judged from "
+                        "ground truth against the script's path")
     p.add_argument("--cpu", type=int, help="split: pin both processes to this CPU")
     defaults = ScenarioParams()
     for f in dataclasses.fields(ScenarioParams):
@@ -68,15 +73,27 @@ def _fly(args: argparse.Namespace) -> int:
         raise ValueError("--mode split flies with --estimator ekf (true state is in-process only for now)")
     if args.mode == "split" and plant_af_scaled is not plant_af:
         raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file in split mode")
+    if args.via == "mavsdk" and args.mode != "split":
+        raise ValueError("--via mavsdk needs --mode split (MAVSDK talks to the autopilot process)")
     out.mkdir(parents=True, exist_ok=True)
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
+    if args.via == "mavsdk":
+        from .via_mavsdk import fly_via_mavsdk
+        m = fly_via_mavsdk(args.scenario, out_dir=out, params=params, instance=args.instance,
+                           speed_factor=10.0 if args.speed_factor is None else args.speed_factor, seed=args.seed,
+                           airframe=args.airframe, estimator=args.estimator)
+        print(f"done: script exit {m['script_exit_code']}; sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.1f} s "
+              f"(rtf {m['rtf']:.1f}x); path error rms {m['path_rms_m'] * 1e3:.1f} mm, max {m['path_max_m'] * 1e3:.1f} mm; "
+              f"landed {m['landed']}, disarmed {m['disarmed']}")
+        print(f"wrote {out / 'metrics.json'}")
+        return 0 if m["script_exit_code"] == 0 and m["landed"] and m["disarmed"] else 1
     if args.mode == "split":
         flags = (["--no-feedforward"] if args.no_feedforward else []) + (["--no-integral"] if args.no_integral else [])
         flags += ["--delay-samples", str(args.delay_samples)]
         result = fly_split(args.scenario, out_dir=out, params=params, airframe_path=args.airframe,
                            autopilot_airframe_path=args.autopilot_airframe, estimator=args.estimator,
                            sensor_preset=args.sensor_preset, seed=args.seed, instance=args.instance,
-                           speed_factor=args.speed_factor, extra_autopilot_args=tuple(flags), cpu=args.cpu)
+                           speed_factor=args.speed_factor or 0.0, extra_autopilot_args=tuple(flags), cpu=args.cpu)
     else:
         result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
                      controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,
@@ -87,18 +104,68 @@ def _fly(args: argparse.Namespace) -> int:
     print(f"done: sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s (rtf {m['rtf']:.0f}x); "
           f"position error rms {m['rms_pos_err_m'] * 1e3:.2f} mm, max {m['max_pos_err_m'] * 1e3:.2f} mm; "
           f"attitude rms {m['rms_att_err_deg']:.3f} deg; servo saturation {m['servo_sat_fraction']:.3f}")
-    print(f"wrote {out / 'metrics.json'} and {out / 'flight.npz'}")
+    from autopilot.logger.flight_ulog import write_flight
+    write_flight(result.data, out / "flight.ulg", {"COAX_FF_EN": int(ctl.feedforward), "COAX_INT_EN": int(ctl.integral)},
+                 {"scenario": args.scenario, "seed": args.seed, "estimator": args.estimator,
+                  "sensor_preset": args.sensor_preset, "mode": args.mode}, airframe=plant_af_scaled)
+    print(f"wrote {out / 'metrics.json'}, {out / 'flight.npz'} and {out / 'flight.ulg'}")
     if args.plot:
-        from .plots import load, plot_flight
-        for path in plot_flight(load(out / "flight.npz"), plant_af, out):
+        from .plot_log import plot_log
+        for path in plot_log(out / "flight.ulg", out):
             print(f"wrote {path}")
     return 0
+
+
+def _add_run(sub) -> None:
+    p = sub.add_parser("run", help="run the SITL (simulator + autopilot) until Ctrl-C",
+                       description="Start coax-sitl and coax-autopilot as a PX4-style SITL vehicle: "
+                                   "QGroundControl, MAVSDK and MAVProxy connect over UDP. Ctrl-C stops both.")
+    p.add_argument("--instance", type=int, default=0, help="vehicle i: sim TCP 4560+i, API UDP 14540+i, sysid 1+i")
+    p.add_argument("--speed-factor", type=float, default=1.0,
+                   help="sim time / wall time (1: real time, for QGroundControl; 0: as fast as lockstep allows)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--airframe", metavar="F", help="the simulated vehicle (default: the paper's)")
+    p.add_argument("--autopilot-airframe", metavar="F", help="the autopilot's model (default: --airframe)")
+    p.add_argument("--sensor-preset", choices=tuple(PRESETS), default="paper")
+    p.add_argument("--log-dir", metavar="DIR", help="where both processes log (default runs/sitl-<instance>)")
+    p.add_argument("--gcs-host", default="127.0.0.1", help="address the GCS/API links bind to (0.0.0.0: all)")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    import signal
+    import time
+
+    from .launcher import Pair
+
+    out = Path(args.log_dir or f"runs/sitl-{args.instance}")
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    with Pair(out, instance=args.instance, speed_factor=args.speed_factor, seed=args.seed, airframe=args.airframe,
+              autopilot_airframe=args.autopilot_airframe, sensor_preset=args.sensor_preset,
+              gcs_host=args.gcs_host) as pair:
+        print(f"coax-sitl vehicle {args.instance + 1} running (speed factor {args.speed_factor:g}; logs in {out})")
+        print(f"  QGroundControl: automatic on {pair.gcs_url}")
+        print(f"  MAVSDK:         {pair.mavsdk_url}")
+        print(f"  MAVProxy:       mavproxy.py --master={pair.mavproxy_master}")
+        print("Ctrl-C stops both processes.", flush=True)
+        try:
+            while pair.alive() and not stop:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+        failed = not pair.alive()
+    print("stopped" + (" (a process had exited: see the logs)" if failed else ""))
+    return 1 if failed else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="coax-sim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
     _add_fly(sub)
+    _add_run(sub)
+    from .plot_log import add_plot_parser
+    add_plot_parser(sub)
     return ap
 
 

@@ -1,0 +1,131 @@
+"""``coax-sim fly SCENARIO --mode split --via mavsdk``: the SITL pair flies a gcs_script (MAVSDK
+over the API link) and the flight is judged from the simulator's ground truth against the
+path the script planned.
+
+Frames: ground truth in W (x east, y north, z up, m); the scripts' paths as (north, east,
+alt above home) with home = where the vehicle armed (its CoM on the ground), so a truth point
+maps to (y, x, z - rest_height).
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.scenarios import ScenarioParams
+from coax_model.airframe import load_airframe
+
+from .launcher import Pair
+
+SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
+           "offboard_helix": "offboard_helix"}
+SCRIPT_WALL_S = 900.0  # backstop on a script's process (its own deadlines are in sim time)
+
+
+def script_argv(scenario: str, p: ScenarioParams) -> list[str]:
+    """The gcs_script options that fly the scenario's parameters."""
+    if scenario == "takeoff":
+        return ["--alt", f"{p.height}"]
+    if scenario == "hover":
+        return ["--alt", f"{p.height}", "--time", f"{p.hover_time}"]
+    if scenario == "square":
+        return ["--alt", f"{p.height}", "--side", f"{p.side}", "--speed", f"{p.speed}"]
+    span = p.t_end - p.t_start
+    speed = float(np.hypot(2 * np.pi * p.radius / p.period, p.climb_rate))
+    return ["--alt", f"{p.height}", "--radius", f"{p.radius}", "--turns", f"{span / p.period}",
+            "--climb", f"{p.climb_rate * span}", "--speed", f"{speed}"]
+
+
+def planned_path(scenario: str, argv: list[str]) -> np.ndarray:
+    """(n, 3) polyline [north, east, alt] of the part the script flies at altitude: the
+    hover point, the square's legs, or the helix densely sampled (5 cm)."""
+    import importlib
+
+    from gcs_scripts.geometry import Waypoint, square_corners
+
+    mod = importlib.import_module(f"gcs_scripts.{SCRIPTS[scenario]}")
+    args = mod.parser().parse_args(argv)
+    if scenario in ("takeoff", "hover"):
+        return np.array([[0.0, 0.0, args.alt]] * 2)
+    if scenario == "square":
+        return np.array(square_corners(args.side, Waypoint(0.0, 0.0, args.alt)))
+    from gcs_scripts.helix import helix
+    h = helix(args)
+    return np.array([h.point(u) for u in np.linspace(0.0, 1.0, max(2, int(h.length / 0.05)))])
+
+
+def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Shortest distance (m) from each point (n, 3) to the polyline (m, 3)."""
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+    out = np.empty(len(points))
+    for i0 in range(0, len(points), 512):
+        p = points[i0:i0 + 512, None, :]
+        s = np.clip(np.sum((p - a) * ab, axis=2) / L2, 0.0, 1.0)
+        d = np.linalg.norm(p - (a + s[..., None] * ab), axis=2)
+        out[i0:i0 + 512] = d.min(axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    rms_m: float  # RMS distance to the planned path while at altitude
+    max_m: float
+    at_alt_s: float  # time spent at altitude (within 0.3 m of the path's lowest altitude or above)
+    alt_err_m: float  # first hover altitude minus the planned one (takeoff accuracy)
+    landed: bool  # on the ground at the end (within 5 cm of resting height, at rest)
+    disarmed: bool  # rotors stopped at the end
+
+
+def check_flight(truth_path: Path, scenario: str, argv: list[str], rest_height: float) -> PathCheck:
+    """Judge a flight from the simulator's truth log against the script's planned path."""
+    with np.load(truth_path) as f:
+        t, X, applied = f["t"], f["state"], f["applied"]
+    nea = np.column_stack([X[:, 1], X[:, 0], X[:, 2] - rest_height])
+    path = planned_path(scenario, argv)
+    at_alt = nea[:, 2] > path[:, 2].min() - 0.3
+    d = distance_to_polyline(nea[at_alt][::5], path)
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    first = nea[at_alt][:, 2]
+    settle = first[min(len(first) - 1, int(3.0 / dt))] if len(first) and dt else np.nan  # 3 s after reaching it
+    speed_end = float(np.linalg.norm(X[-1, 8:11]))
+    return PathCheck(rms_m=float(np.sqrt(np.mean(d**2))) if len(d) else np.inf, max_m=float(d.max()) if len(d) else np.inf,
+                     at_alt_s=float(at_alt.sum() * dt), alt_err_m=float(settle - path[0, 2]),
+                     landed=bool(abs(X[-1, 2] - rest_height) < 0.05 and speed_end < 0.05),
+                     disarmed=bool(np.all(applied[-1, 2:] < 1.0)))
+
+
+def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = ScenarioParams(), instance: int = 0,
+                   speed_factor: float = 10.0, seed: int = 0, airframe: str | None = None,
+                   estimator: str = "ekf", say=print) -> dict:
+    """Start the pair, run the scenario's gcs_script against it, stop the pair, judge the flight
+    from ground truth; writes and returns DIR/metrics.json's content."""
+    if scenario not in SCRIPTS:
+        raise ValueError(f"no gcs_script for {scenario!r}; choose from {', '.join(SCRIPTS)}")
+    argv = script_argv(scenario.replace("offboard_", ""), params)
+    wall0 = time.perf_counter()
+    with Pair(out_dir, instance=instance, speed_factor=speed_factor, seed=seed, airframe=airframe,
+              estimator=estimator, params_file=out_dir / "params.json") as pair:
+        cmd = [sys.executable, "-m", f"gcs_scripts.{SCRIPTS[scenario]}", "--url", pair.mavsdk_url, *argv]
+        say(f"flying {scenario} through MAVSDK: {' '.join(cmd[2:])}")
+        with open(out_dir / "gcs_script.log", "w") as log:
+            try:
+                code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, timeout=SCRIPT_WALL_S).returncode
+            except subprocess.TimeoutExpired:
+                code = -1
+    wall = time.perf_counter() - wall0
+    check = check_flight(out_dir / "sim_truth.npz", scenario, argv, load_airframe(airframe).rest_height)
+    with np.load(out_dir / "sim_truth.npz") as f:
+        sim_s = float(f["t"][-1]) if len(f["t"]) else 0.0
+    out = {"scenario": scenario, "mode": "split", "via": "mavsdk", "seed": seed, "estimator": estimator,
+           "script_exit_code": code, "sim_time_s": sim_s, "wall_time_s": wall, "rtf": sim_s / wall,
+           "path_rms_m": check.rms_m, "path_max_m": check.max_m, "time_at_altitude_s": check.at_alt_s,
+           "takeoff_alt_err_m": check.alt_err_m, "landed": check.landed, "disarmed": check.disarmed}
+    (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
+    return out

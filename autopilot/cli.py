@@ -44,9 +44,6 @@ def _run(args: argparse.Namespace) -> int:
     from .hil_client import HilClient
     from .scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 
-    if args.estimator != "ekf":
-        raise ValueError("over the simulator link the flight stack flies on its EKF (--estimator ekf); "
-                         "true-state flights run in process (coax-sim fly --mode inprocess)")
     af = load_airframe(args.airframe)
     sim = args.sim or f"tcp:127.0.0.1:{TCP_BASE_PORT + args.instance}"
     proto, _, hostport = sim.partition(":")

@@ -4,7 +4,7 @@ the simulator's truth log."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,60 +12,106 @@ from coax_model import frames
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample
 
+if TYPE_CHECKING:
+    from .flight_stack import FlightStack
+
+
+class Rows:
+    """Rows of ``width`` floats appended into preallocated chunks: no Python object per row (a
+    long flight's log neither slows the garbage collector nor grows in small pieces)."""
+
+    CHUNK = 4096
+
+    def __init__(self, width: int):
+        self.width = width
+        self._chunks: list[np.ndarray] = []
+        self._row = self.CHUNK
+        self.n = 0
+
+    def next(self) -> np.ndarray:
+        """The next row (a view to fill in)."""
+        if self._row == self.CHUNK:
+            self._chunks.append(np.empty((self.CHUNK, self.width)))
+            self._row = 0
+        r = self._chunks[-1][self._row]
+        self._row += 1
+        self.n += 1
+        return r
+
+    def array(self) -> np.ndarray:
+        """(n, width)."""
+        return np.concatenate(self._chunks)[:self.n] if self._chunks else np.zeros((0, self.width))
+
 
 class SensorLog:
-    """Raw sensor samples of a flight, as rows in W (via the frames module)."""
+    """Raw sensor samples of a flight, as rows in W (via the frames module): imu [t, accel_frd,
+    gyro_frd], gps [t_valid, pos_w, vel_w], baro [t, height above home]."""
 
     def __init__(self, home: Home, gps_delay_s: float):
         self.home, self.delay = home, gps_delay_s
-        self.imu: list = []
-        self.gps: list = []
-        self.baro: list = []
+        self.imu, self.gps, self.baro = Rows(7), Rows(7), Rows(2)
 
     def add(self, s) -> None:
         if isinstance(s, ImuSample):
-            self.imu.append([s.t, *s.accel_frd, *s.gyro_frd])
+            r = self.imu.next()
+            r[0] = s.t
+            r[1:4] = s.accel_frd
+            r[4:7] = s.gyro_frd
         elif isinstance(s, GpsSample):
-            pos = frames.ned_to_enu(frames.geodetic_to_ned(s.lat_deg, s.lon_deg, s.alt_m, self.home))
-            self.gps.append([s.t - self.delay, *pos, *frames.ned_to_enu(s.vel_ned)])
+            r = self.gps.next()
+            r[0] = s.t - self.delay
+            r[1:4] = frames.ned_to_enu(frames.geodetic_to_ned(s.lat_deg, s.lon_deg, s.alt_m, self.home))
+            r[4:7] = frames.ned_to_enu(s.vel_ned)
         elif isinstance(s, BaroSample):
-            self.baro.append([s.t, s.pressure_alt_m - self.home.alt_m])
+            r = self.baro.next()
+            r[0] = s.t
+            r[1] = s.pressure_alt_m - self.home.alt_m
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {"imu": np.array(self.imu).reshape(-1, 7), "gps": np.array(self.gps).reshape(-1, 7),
-                "baro": np.array(self.baro).reshape(-1, 2)}
+        return {"imu": self.imu.array(), "gps": self.gps.array(), "baro": self.baro.array()}
 
 
-
-@dataclass
 class AutopilotLog:
-    """Per-step rows on the autopilot side (for the launcher's metrics and the logs)."""
-    t: list = field(default_factory=list)
-    estimate: list = field(default_factory=list)  # [q, qd] the controller saw
-    reference: list = field(default_factory=list)  # [pos, vel, acc, jerk, snap] (15)
-    reference_yaw: list = field(default_factory=list)
-    q_ref: list = field(default_factory=list)
-    command: list = field(default_factory=list)
-    phase: list = field(default_factory=list)
-    wall: list = field(default_factory=list)  # wall clock (perf_counter, s) per step: speed studies only
-    sensors: "SensorLog | None" = None  # the raw sensor samples, as rows in W
+    """Per-step rows on the autopilot side (for the launcher's metrics and the logs), written
+    into preallocated chunks (one row copy per step). ``save`` writes t, estimate [q, qd] the
+    controller saw (16), reference [pos, vel, acc, jerk, snap] (15), reference_yaw (3), q_ref
+    (8), command (4), phase, and wall (perf_counter s per step: speed studies only)."""
+
+    _COLUMNS = {"t": (0, 1), "estimate": (1, 17), "reference": (17, 32), "reference_yaw": (32, 35),
+                "q_ref": (35, 43), "command": (43, 47), "wall": (47, 48)}
+
+    def __init__(self, sensors: SensorLog | None = None):
+        self.sensors = sensors  # the raw sensor samples, as rows in W
+        self._rows = Rows(48)
+        self._phase: list[str] = []
+
+    @property
+    def n(self) -> int:
+        return self._rows.n
 
     def record(self, t: float, stack: FlightStack, cmd: np.ndarray) -> None:
+        r = self._rows.next()
         ref = stack.reference
-        self.t.append(t)
-        self.estimate.append(np.concatenate([stack.q, stack.qd]))
-        self.reference.append(ref.stack().ravel() if ref else np.full(15, np.nan))
-        self.reference_yaw.append(ref.yaw3() if ref else np.full(3, np.nan))
-        self.q_ref.append(stack.controller.q_ref.copy())
-        self.command.append(np.array(cmd))
-        self.phase.append(stack.phase.value)
-        self.wall.append(time.perf_counter())
+        r[0] = t
+        r[1:9] = stack.q
+        r[9:17] = stack.qd
+        if ref is not None:
+            r[17:32] = ref.stack().ravel()
+            r[32:35] = ref.yaw3()
+        else:
+            r[17:35] = np.nan
+        r[35:43] = stack.controller.q_ref
+        r[43:47] = cmd
+        r[47] = time.perf_counter()
+        self._phase.append(stack.phase.value)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        a = self._rows.array()
+        out = {k: a[:, i:j] for k, (i, j) in self._COLUMNS.items()}
+        out["t"], out["wall"] = out["t"][:, 0], out["wall"][:, 0]
+        out["phase"] = np.array(self._phase, dtype=str)
+        return out
 
     def save(self, path) -> None:
         raw = self.sensors.arrays() if self.sensors is not None else {}
-        np.savez_compressed(path, **raw, t=np.array(self.t), estimate=np.array(self.estimate).reshape(-1, 16),
-                            reference=np.array(self.reference).reshape(-1, 15),
-                            reference_yaw=np.array(self.reference_yaw).reshape(-1, 3),
-                            q_ref=np.array(self.q_ref).reshape(-1, 8),
-                            command=np.array(self.command).reshape(-1, 4), phase=np.array(self.phase, dtype=str),
-                            wall=np.array(self.wall))
+        np.savez_compressed(path, **raw, **self.arrays())

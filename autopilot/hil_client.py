@@ -5,9 +5,19 @@ Per step: the simulator's messages up to HIL_SENSOR id 0 are decoded (``wire.Ste
 into samples, the flight stack handles them, the scenario driver runs its events, the stack
 computes the command, and exactly one HIL_ACTUATOR_CONTROLS (lockstep flag, PX4 mode bits)
 answers the HIL_SENSOR, stamped with its time_usec. The clock is the HIL_SENSOR time.
+
+On connecting it sends a HEARTBEAT and SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION: off (-1)
+when the stack flies on its EKF, every sensor period when it flies on the true state
+(``FlightStack(estimator="truth")``): then each HIL_STATE_QUATERNION, with the hinge encoders
+(DEBUG_VECT SERVO_ENC), is the state it flies on (``state_estimate.TruthStateSource``).
+
+Simulator gone (no data for ``sensor_timeout_s`` wall seconds, or the link closed): it says so
+("sensor timeout at t = ..."), sends nothing more, keeps its log, and reconnects; the same
+flight continues when the simulator comes back.
 """
 from __future__ import annotations
 
+import gc
 import socket
 import sys
 import time
@@ -15,9 +25,13 @@ import numpy as np
 
 from coax_model import wire
 
+from coax_model.frames import Home
+from coax_model.samples import ServoSample
+
 from .flight_log import AutopilotLog
 from .flight_stack import FlightStack
 from .scenarios import ScenarioDriver
+from .state_estimate import TruthStateSource
 
 SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
 
@@ -26,13 +40,20 @@ class HilClient:
     """Connects to the simulator, answers every HIL_SENSOR, reconnects when it goes away."""
 
     def __init__(self, stack: FlightStack, driver: ScenarioDriver | None, *, host: str, port: int,
-                 instance: int = 0, log: AutopilotLog | None = None, say=print):
+                 instance: int = 0, log: AutopilotLog | None = None, say=print, home: Home = Home(),
+                 sensor_timeout_s: float = SENSOR_TIMEOUT_S):
         self.stack, self.driver = stack, driver
         self.host, self.port = host, port
         self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
         self.scaling = wire.ActuatorScaling.from_airframe(stack.airframe)
         self.log = log
         self.say = say
+        self.sensor_timeout_s = sensor_timeout_s
+        d = stack.controller.design
+        self.truth = TruthStateSource(stack.airframe, d.A, d.B, home) if stack.estimator is None else None
+        period_us = round(stack.controller.dt * 1e6)
+        self._interval = wire.encode_set_message_interval(wire.MSG_HIL_STATE_QUATERNION,
+                                                          -1 if self.truth is None else period_us)
         self.sock: socket.socket | None = None
         self.steps = 0
         self.stopping = False
@@ -48,15 +69,19 @@ class HilClient:
                 time.sleep(0.05)
                 continue
             s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            s.settimeout(SENSOR_TIMEOUT_S)
+            s.settimeout(self.sensor_timeout_s)
             self.sock = s
-            s.sendall(wire.pack(self.mav, wire.encode_heartbeat_autopilot(self.stack.commander.armed)))
+            s.sendall(wire.pack(self.mav, wire.encode_heartbeat_autopilot(self.stack.commander.armed))
+                      + wire.pack(self.mav, self._interval))
+            if self.steps:
+                self.say(f"autopilot: simulator back at t = {self.last_usec / 1e6:.3f} s", file=sys.stderr)
             return True
         return False
 
     def run(self, connect_deadline_s: float = 30.0, until_done: bool = True) -> bool:
         """Fly until the scenario is done and the vehicle disarmed (or ``stop``). Returns True if
         it ended that way. A simulator that goes away is reconnected (same flight)."""
+        gc.freeze()  # the start-up objects (imports, gains, JIT) leave the collector's scans: steadier steps
         while not self.stopping:
             if self.sock is None and not self._connect(connect_deadline_s):
                 self.say("autopilot: no simulator to connect to", file=sys.stderr)
@@ -64,8 +89,11 @@ class HilClient:
             try:
                 if self._session(until_done):
                     return True
-            except (OSError, TimeoutError) as e:
-                self.say(f"autopilot: simulator link lost ({e.__class__.__name__}): sensor timeout, "
+            except TimeoutError:
+                self.say(f"autopilot: sensor timeout at t = {self.last_usec / 1e6:.3f} s (no simulator data for "
+                         f"{self.sensor_timeout_s:g} s): commands stopped; reconnecting", file=sys.stderr)
+            except OSError as e:
+                self.say(f"autopilot: simulator link lost at t = {self.last_usec / 1e6:.3f} s ({e}): "
                          "commands stopped; reconnecting", file=sys.stderr)
             self._drop()
         return False
@@ -80,11 +108,14 @@ class HilClient:
 
     def _session(self, until_done: bool) -> bool:
         assembler = wire.StepAssembler()
+        truth = self.truth
         while not self.stopping:
             data = self.sock.recv(65536)
             if not data:
                 raise ConnectionResetError("simulator closed the link")
             for msg in self.mav.parse_buffer(data) or []:
+                if truth is not None and msg.get_msgId() == wire.MSG_HIL_STATE_QUATERNION:
+                    truth.ground_truth = wire.decode_ground_truth(msg)
                 samples = assembler.feed(msg)
                 if samples is None:
                     continue
@@ -100,8 +131,16 @@ class HilClient:
                 t_usec, self.last_cmd, self.scaling, self.stack.commander.armed)))
             return
         self.last_usec = t_usec
-        for s in samples:
-            self.stack.handle(s)
+        truth = self.truth
+        if truth is None:
+            for s in samples:
+                self.stack.handle(s)
+        else:
+            for s in samples:
+                if isinstance(s, ServoSample):
+                    truth.handle(s)
+            if truth.ready:
+                self.stack.set_truth(*truth.state())
         if self.log is not None and self.log.sensors is not None:
             for s in samples:
                 self.log.sensors.add(s)
@@ -109,6 +148,8 @@ class HilClient:
             self.driver.update(t)
         cmd = self.last_cmd = self.stack.step(t)
         armed = self.stack.commander.armed
+        if truth is not None:
+            truth.torques = cmd[:2].copy()
         self.sock.sendall(wire.pack(self.mav, wire.encode_actuator_controls(t_usec, cmd, self.scaling, armed)))
         if self.log is not None:
             self.log.record(t, self.stack, cmd)

@@ -69,8 +69,6 @@ def _fly(args: argparse.Namespace) -> int:
     ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
                            delay_samples=args.delay_samples)
     out = Path(args.out or f"runs/{args.scenario}")
-    if args.mode == "split" and args.estimator != "ekf":
-        raise ValueError("--mode split flies with --estimator ekf (true state is in-process only for now)")
     if args.mode == "split" and plant_af_scaled is not plant_af:
         raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file in split mode")
     if args.via == "mavsdk" and args.mode != "split":

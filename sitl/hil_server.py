@@ -21,6 +21,7 @@ connects continues the same flight from the unanswered step (the same bytes are 
 """
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import math
@@ -247,6 +248,7 @@ class HilServer:
 
     def serve(self) -> None:
         """Run until stop() or max_time_s; always closes the sockets."""
+        gc.freeze()  # the start-up objects (imports, JIT) leave the collector's scans: steadier steps
         log.info("simulator on %s: airframe %s, sensors %s, %d Hz sensor step, %d physics substeps, "
                  "speed factor %g", self._link.describe, self.core.airframe.name, self.core.sensor_config.preset,
                  self.core.rate_hz, self.core.substeps, self.speed_factor)

@@ -221,6 +221,12 @@ class Ekf:
         t_now = self._t if self.aligned else self._aligner.t
         return EkfHealth(self.aligned, *(self._records[k].status(t_now) for k in ("gps", "baro", "mag")))
 
+    def output_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x, gyro): the nominal state (17,) at the newest IMU time (layout in ``kernels``) and
+        that sample's gyro reading (FRD, rad/s); views, read only. The cheap per-step read
+        (``estimate`` builds the full record)."""
+        return self._x_out, self._gyro
+
     @property
     def estimate(self) -> Estimate:
         x = self._x_out.copy()

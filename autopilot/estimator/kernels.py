@@ -6,15 +6,15 @@ Nominal state x (17,), NED local frame / FRD body:
 Error state (16,): true = nominal (+) error:
     0:3 dp, 3:6 dv, 6:9 dtheta (NED, R_true = Exp(dtheta) R_est), 9:12 dbg, 12:15 dba, 15 dbaro.
 
-The quaternion -> rotation map is coax_model.frames.R_from_unit_quat (compiled there).
+The quaternion -> rotation map is coax_model.frames.R_from_unit_quat (compiled there). Compiled
+with the project's ``jit`` (``COAX_NO_JIT=1`` runs them as plain Python).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit
-
+from coax_model.dynamics import jit
 from coax_model.frames import R_from_unit_quat
 
 N_NOMINAL = 17
@@ -24,7 +24,7 @@ N_ERROR = 16
 rotation = R_from_unit_quat  # (3, 3) rotation FRD -> NED of a unit quaternion [w, x, y, z]
 
 
-@njit(cache=True)
+@jit
 def _rotate_quat(q: np.ndarray, rx: float, ry: float, rz: float, left: bool) -> None:
     """q <- Exp(r) * q (left, r in NED) or q * Exp(r) (right, r in FRD), renormalised; r in rad."""
     a2 = rx * rx + ry * ry + rz * rz
@@ -47,7 +47,7 @@ def _rotate_quat(q: np.ndarray, rx: float, ry: float, rz: float, left: bool) -> 
     q[0], q[1], q[2], q[3] = w / n, x / n, y / n, z / n
 
 
-@njit(cache=True)
+@jit
 def propagate(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: float):
     """Advance the nominal state x in place over dt (s) with one IMU sample (FRD rad/s, m/s^2).
 
@@ -67,7 +67,7 @@ def propagate(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: 
     return R, f
 
 
-@njit(cache=True)
+@jit
 def predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: float,
             psd: np.ndarray) -> None:
     """One EKF prediction in place: x <- f(x, imu), P <- F P F^T + Q with F = I + A dt.
@@ -113,7 +113,7 @@ def predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, d
             P[j, i] = s
 
 
-@njit(cache=True)
+@jit
 def reintegrate(x_out: np.ndarray, x_src: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
                 dts: np.ndarray, start: int, count: int, g: float) -> None:
     """x_out <- x_src propagated through count samples of a ring buffer ((cap, 3) arrays) from start."""
@@ -124,7 +124,7 @@ def reintegrate(x_out: np.ndarray, x_src: np.ndarray, gyro: np.ndarray, accel: n
         propagate(x_out, gyro[i], accel[i], dts[i], g)
 
 
-@njit(cache=True)
+@jit
 def inject(x: np.ndarray, dx: np.ndarray) -> None:
     """Apply an error-state correction dx (16,) to the nominal state x (17,) in place."""
     for i in range(6):

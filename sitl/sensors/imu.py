@@ -13,6 +13,7 @@ from .noise import TriaxialError
 from .quantise import Quantiser
 
 STANDARD_G = 9.80665  # m/s^2: the unit of the accelerometer's range and step
+_ZERO3 = np.zeros(3)
 
 
 class ImuModel:
@@ -44,4 +45,5 @@ class ImuModel:
     def sample(self, t: float, truth: TruthSample) -> ImuSample:
         f_frd = flu_to_frd(truth.R_wb.T @ (truth.acc_w - self._g_w))
         w_frd = flu_to_frd(truth.omega_b)
-        return ImuSample(t, self._accel_q(self._accel.apply(f_frd)), self._gyro_q(self._gyro.apply(w_frd)))
+        return ImuSample(t, self._accel_q.noisy(self._accel.apply(f_frd), 0.0, _ZERO3),
+                         self._gyro_q.noisy(self._gyro.apply(w_frd), 0.0, _ZERO3))

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from coax_model.airframe import NoiseModel
+from coax_model.dynamics import jit
 
 
 class GaussMarkov:
@@ -57,6 +58,10 @@ class TriaxialError:
         self._rng = rng
         self._turn_on = model.turn_on_sigma * rng.standard_normal(3)
         self._bias = GaussMarkov.from_random_walk(model.random_walk, model.bias_tau, 3, rng)
+        b = self._bias  # GaussMarkov.step's coefficients for the fixed dt
+        self._phi = math.exp(-self._dt / b.tau)
+        self._drive = b.sigma * math.sqrt(1.0 - self._phi * self._phi)
+        self._normals = np.empty(6)
 
     @property
     def bias(self) -> np.ndarray:
@@ -64,6 +69,18 @@ class TriaxialError:
         return self._turn_on + self._bias.x
 
     def apply(self, v: np.ndarray) -> np.ndarray:
-        """One sample: v plus the stepped bias and fresh white noise."""
-        self._bias.step(self._dt)
-        return v + self.bias + self._white * self._rng.standard_normal(3)
+        """One sample: v plus the stepped bias and fresh white noise (a new array)."""
+        n = self._normals
+        self._rng.standard_normal(out=n)  # the same draws as 3 for the bias step, then 3 white
+        out = np.empty(3)
+        triaxial_into(v, self._bias.x, self._turn_on, self._phi, self._drive, self._white, n, out)
+        return out
+
+
+@jit
+def triaxial_into(v, bias_x, turn_on, phi, drive, white, normals, out):
+    """One TriaxialError sample, compiled: bias_x <- phi bias_x + drive normals[:3] (in place,
+    GaussMarkov.step), out = v + (turn_on + bias_x) + white normals[3:]."""
+    for i in range(3):
+        bias_x[i] = phi * bias_x[i] + drive[i] * normals[i]
+        out[i] = v[i] + (turn_on[i] + bias_x[i]) + white * normals[3 + i]

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from coax_model.dynamics import jit
+
 
 class Quantiser:
     """Signed ``bits``-bit words over +-``full_scale``: step = full_scale / 2**(bits-1).
@@ -17,3 +19,16 @@ class Quantiser:
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
         return np.clip(np.rint(np.asarray(v, float) / self.step), self._lo, self._hi) * self.step
+
+    def noisy(self, v: np.ndarray, scale: float, normals: np.ndarray) -> np.ndarray:
+        """``self(v + scale * normals)`` (a new array), compiled: the per-sample path."""
+        out = np.empty(v.shape[0])
+        quantise_into(v, scale, normals, self.step, float(self._lo), float(self._hi), out)
+        return out
+
+
+@jit
+def quantise_into(v, scale, normals, step, lo, hi, out):
+    """out = clip(rint((v + scale normals) / step), lo, hi) step, elementwise (Quantiser's map)."""
+    for i in range(v.shape[0]):
+        out[i] = min(max(np.rint((v[i] + scale * normals[i]) / step), lo), hi) * step

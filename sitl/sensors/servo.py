@@ -18,6 +18,8 @@ class ServoEncoderModel:
         self._noise = cfg.noise_rad
         self._q = Quantiser(math.pi, cfg.resolution_bits)  # +-half a turn in 2**bits counts
         self._rng = rng
+        self._normals = np.empty(2)
 
     def sample(self, t: float, truth: TruthSample) -> ServoSample:
-        return ServoSample(t, self._q(truth.servo + self._noise * self._rng.standard_normal(2)))
+        self._rng.standard_normal(out=self._normals)
+        return ServoSample(t, self._q.noisy(truth.servo, self._noise, self._normals))

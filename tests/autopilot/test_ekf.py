@@ -277,3 +277,26 @@ def test_gps_timeout(flight):
     assert late.baro.health is SensorHealth.OK and late.mag.health is SensorHealth.OK
     assert not late.ok
     assert np.abs(result.pos_err[-1]).max() < 1.0  # 3 s of dead reckoning
+
+
+def test_paper_state_kernel_matches_frames():
+    """The per-step (q, qd) conversion equals the frames / kinematics maps it writes out."""
+    from autopilot.state_estimate import paper_state_into
+    from coax_model import frames
+    from coax_model.kinematics import euler_rate_matrix
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        x = rng.normal(size=17)
+        x[6:10] *= rng.uniform(0.5, 2.0)  # not normalised: the kernel normalises
+        gyro, hinges = rng.normal(size=3), rng.normal(size=(2, 2))
+        q, qd = np.empty(8), np.empty(8)
+        paper_state_into(x, gyro, hinges, q, qd)
+        R_wb = frames.R_wb_from_R_ned_frd(frames.R_from_quat(x[6:10]))
+        np.testing.assert_allclose(q[:3], frames.ned_to_enu(x[0:3]), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(qd[:3], frames.ned_to_enu(x[3:6]), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(q[3:6], frames.euler_zyx_from_R(R_wb), rtol=0, atol=1e-12)
+        omega_flu = frames.frd_to_flu(gyro - x[10:13])
+        np.testing.assert_allclose(qd[3:6], np.linalg.solve(euler_rate_matrix(q[3], q[4]), omega_flu),
+                                   rtol=1e-10, atol=1e-12)
+        np.testing.assert_array_equal(q[6:], hinges[:, 0])
+        np.testing.assert_array_equal(qd[6:], hinges[:, 1])

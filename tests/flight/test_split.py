@@ -4,6 +4,7 @@ import socket
 
 import numpy as np
 
+from autopilot.scenarios import ScenarioParams
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
 from coax_sim.split import fly_split
@@ -24,3 +25,21 @@ def test_split_equals_in_process_bit_for_bit(tmp_path):
     # both processes are gone and the port is free again
     with socket.socket() as s:
         s.bind(("127.0.0.1", 4560 + INSTANCE))
+
+
+def test_split_truth_helix_tracks_on_the_quantised_ground_truth(tmp_path):
+    """--estimator truth over the wire flies on HIL_STATE_QUATERNION (+ SERVO_ENC): quantised,
+    so not bit-identical to the in-process truth flight, but within a few cm of it."""
+    params = ScenarioParams(t_start=8.0, t_end=28.0, period=10.0)
+    split = fly_split("helix", out_dir=tmp_path, estimator="truth", params=params, instance=INSTANCE)
+    inproc = fly("helix", plant_airframe=AF, estimator="truth", params=params)
+    m = split.metrics
+    assert m["landed_and_disarmed"] and m["rms_pos_err_m"] <= 0.03 and m["max_pos_err_m"] <= 0.1
+    n = min(len(split.data.t), len(inproc.data.t))
+    assert n > 0.9 * len(inproc.data.t)
+    dev = np.linalg.norm(split.data.truth[:n, :3] - inproc.data.truth[:n, :3], axis=1)
+    assert np.sqrt(np.mean(dev**2)) <= 0.03
+    # the controller saw the true state to the message's quantisation (not the noisy sensors)
+    seen = split.data.estimate[:n, :3] - split.data.truth[:n, :3]
+    assert 0 < np.abs(seen).max() <= 0.01
+    assert "HIL_STATE_QUATERNION interval set to 4000 us" in (tmp_path / "sitl.log").read_text()

@@ -41,7 +41,11 @@ def _run(args: argparse.Namespace) -> int:
     from coax_model.frames import Home
 
     from .flight_log import AutopilotLog, SensorLog
-    from .hil_client import HilClient
+    from .gcs_app import GcsLoop, build_vehicle
+    from .hil_client import HilClient, ScenarioPilot
+    from .warmup import warm_up
+    from .mavlink.params import ParamStore, default_params_path
+    from .mavlink.udp import open_links
     from .scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 
     af = load_airframe(args.airframe)
@@ -52,18 +56,33 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(f"--sim must look like tcp:HOST:PORT, got {sim!r}")
     ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
                            delay_samples=args.delay_samples)
-    stack = FlightStack(af, ctl, estimator=args.estimator)
-    driver = None
+    endpoints: dict = {}
     if args.scenario:
+        stack = FlightStack(af, ctl, estimator=args.estimator)
         params = ScenarioParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ScenarioParams)})
-        driver = ScenarioDriver(stack, build_script(args.scenario, ground_position(af), params))
+        pilot = ScenarioPilot(stack, ScenarioDriver(stack, build_script(args.scenario, ground_position(af), params)))
+    else:  # a MAVLink vehicle on the GCS and API links, flown by whoever connects
+        store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
+        vehicle, module = build_vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
+        stack = vehicle.stack
+        endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host)
+        pilot = GcsLoop(vehicle, module, endpoints)
     log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s)) if args.log_dir else None
-    client = HilClient(stack, driver, host=host, port=int(port), instance=args.instance, log=log)
+    client = HilClient(stack, pilot, host=host, port=int(port), instance=args.instance, log=log)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: client.stop())
     print(f"coax-autopilot: connecting to {sim} (estimator {args.estimator}"
           f"{', scenario ' + args.scenario if args.scenario else ''})", flush=True)
-    ok = client.run(until_done=driver is not None)
+    for link, ep in endpoints.items():
+        name = ("GCS", "API")[link]
+        print(f"coax-autopilot: {name} link on udp {ep.sock.getsockname()[0]}:{ep.sock.getsockname()[1]} "
+              f"-> {ep.remote[0]}:{ep.remote[1]} (sysid {module.sysid})", flush=True)
+    warm_up(af, ctl)  # compile before the simulator's clock starts (it free-runs until the first reply)
+    try:
+        ok = client.run(until_done=args.scenario is not None)
+    finally:
+        for ep in endpoints.values():
+            ep.close()
     if log is not None:
         out = Path(args.log_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -89,13 +108,19 @@ def build_parser() -> argparse.ArgumentParser:
     from .scenarios import SCENARIOS, ScenarioParams
     r = sub.add_parser("run", help="the flight-stack process: connect to coax-sitl and fly",
                        description="Connect to the simulator (PX4 simulator protocol, lockstep) and run the "
-                                   "flight stack; with --scenario, fly that scenario and exit when landed.")
+                                   "flight stack; with --scenario, fly that scenario and exit when landed; "
+                                   "without, be a PX4-style MAVLink vehicle on the GCS link (18570+i -> UDP "
+                                   "14550, QGroundControl) and the API link (14580+i -> 14540+i, MAVSDK).")
     r.add_argument("--sim", metavar="tcp:HOST:PORT", help="simulator address (default tcp:127.0.0.1:4560+instance)")
     r.add_argument("--instance", type=int, default=0)
     r.add_argument("--airframe", metavar="F", help="the autopilot's airframe file (default: the paper's)")
     r.add_argument("--estimator", choices=ESTIMATORS, default="ekf")
     r.add_argument("--scenario", choices=SCENARIOS)
     r.add_argument("--log-dir", metavar="DIR")
+    r.add_argument("--gcs-host", default="127.0.0.1",
+                   help="address the GCS (18570+i) and API (14580+i) links bind to; 0.0.0.0 opens them up")
+    r.add_argument("--params-file", metavar="F",
+                   help="where parameters persist (default: per instance, under $COAX_SITL_DATA or ~/.local/share)")
     r.add_argument("--no-feedforward", action="store_true")
     r.add_argument("--no-integral", action="store_true")
     r.add_argument("--delay-samples", type=int, choices=(0, 1), default=0)

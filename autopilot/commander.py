@@ -20,6 +20,10 @@ class CommanderConfig:
     disarm_preflight_s: float = 0.0  # PX4 COM_DISARM_PRFLT: armed without a takeoff; <= 0: never
     landed_height_m: float = 0.03  # above the resting height, counts as on the ground
     landed_speed: float = 0.05  # m/s, below which the vehicle counts as at rest
+    # disarmed (rotors stopped) the vehicle can only be on the ground unless dropped: the check
+    # then only has to catch that, and must not trip on the EKF's few-cm height noise
+    disarmed_height_m: float = 0.3
+    disarmed_speed: float = 0.3  # m/s
 
 
 class Commander:
@@ -81,8 +85,11 @@ class Commander:
         return self.phase is Phase.LANDING and self._landed_since is not None
 
     def on_ground(self, z: float, speed: float) -> bool:
-        """Land detector: within a few cm of the resting height and at rest."""
+        """Land detector: within a few cm of the resting height and at rest (disarmed: near the
+        ground and nearly still)."""
         c = self.config
+        if self.phase is Phase.DISARMED:
+            return z < self.rest_height + c.disarmed_height_m and speed < c.disarmed_speed
         return z < self.rest_height + c.landed_height_m and speed < c.landed_speed
 
     def update(self, t: float, z: float, speed: float) -> None:

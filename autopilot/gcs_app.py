@@ -51,16 +51,19 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
 
 
 class GcsLoop:
-    """One lockstep step of the vehicle with its UDP links (``endpoints``: link id -> UdpEndpoint)."""
+    """The vehicle as the lockstep client's pilot, with its UDP links (``endpoints``: link id
+    -> UdpEndpoint): per step the links are read and handled, the vehicle steps, the module
+    runs its streams and the queued messages go out. Runs until stopped (``done`` never)."""
+
+    done = False
 
     def __init__(self, vehicle: Vehicle, module: MavlinkModule, endpoints: dict):
         self.vehicle, self.module, self.endpoints = vehicle, module, endpoints
 
     def step(self, t: float, samples: list):
-        stack, module = self.vehicle.stack, self.module
+        module = self.module
         for s in samples:
             module.observe(s)
-            stack.handle(s)
         for link, ep in self.endpoints.items():
             for msg in ep.receive():
                 module.handle(link, msg, t)

@@ -21,6 +21,7 @@ import gc
 import socket
 import sys
 import time
+from typing import Protocol
 import numpy as np
 
 from coax_model import wire
@@ -36,13 +37,40 @@ from .state_estimate import TruthStateSource
 SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
 
 
+class Pilot(Protocol):
+    """What flies the stack each step: a scenario script, or the MAVLink vehicle (gcs_app)."""
+
+    def step(self, t: float, samples: list) -> np.ndarray:
+        """The command for the period starting at t (s); ``samples`` were handled already."""
+
+    @property
+    def done(self) -> bool:
+        """The flight is over (the client may stop)."""
+
+
+class ScenarioPilot:
+    """A scenario script (``ScenarioDriver``, or none: stay on the ground) flying the stack."""
+
+    def __init__(self, stack: FlightStack, driver: ScenarioDriver | None):
+        self.stack, self.driver = stack, driver
+
+    def step(self, t: float, samples: list) -> np.ndarray:
+        if self.driver is not None:
+            self.driver.update(t)
+        return self.stack.step(t)
+
+    @property
+    def done(self) -> bool:
+        return self.driver is not None and self.driver.done and not self.stack.commander.armed
+
+
 class HilClient:
     """Connects to the simulator, answers every HIL_SENSOR, reconnects when it goes away."""
 
-    def __init__(self, stack: FlightStack, driver: ScenarioDriver | None, *, host: str, port: int,
+    def __init__(self, stack: FlightStack, pilot: Pilot, *, host: str, port: int,
                  instance: int = 0, log: AutopilotLog | None = None, say=print, home: Home = Home(),
                  sensor_timeout_s: float = SENSOR_TIMEOUT_S):
-        self.stack, self.driver = stack, driver
+        self.stack, self.pilot = stack, pilot
         self.host, self.port = host, port
         self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
         self.scaling = wire.ActuatorScaling.from_airframe(stack.airframe)
@@ -120,7 +148,7 @@ class HilClient:
                 if samples is None:
                     continue
                 self._step(assembler.time_usec, samples)
-                if until_done and self.driver is not None and self.driver.done and not self.stack.commander.armed:
+                if until_done and self.pilot.done:
                     return True
         return False
 
@@ -144,9 +172,7 @@ class HilClient:
         if self.log is not None and self.log.sensors is not None:
             for s in samples:
                 self.log.sensors.add(s)
-        if self.driver is not None:
-            self.driver.update(t)
-        cmd = self.last_cmd = self.stack.step(t)
+        cmd = self.last_cmd = self.pilot.step(t, samples)
         armed = self.stack.commander.armed
         if truth is not None:
             truth.torques = cmd[:2].copy()

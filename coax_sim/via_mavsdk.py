@@ -24,6 +24,7 @@ from .launcher import Pair
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
            "offboard_helix": "offboard_helix"}
+HOLD_RADIUS_M = 0.2  # "held" = within this of the hover point
 SCRIPT_WALL_S = 900.0  # backstop on a script's process (its own deadlines are in sim time)
 
 
@@ -41,9 +42,11 @@ def script_argv(scenario: str, p: ScenarioParams) -> list[str]:
             "--climb", f"{p.climb_rate * span}", "--speed", f"{speed}"]
 
 
-def planned_path(scenario: str, argv: list[str]) -> np.ndarray:
-    """(n, 3) polyline [north, east, alt] of the part the script flies at altitude: the
-    hover point, the square's legs, or the helix densely sampled (5 cm)."""
+def planned_path(scenario: str, argv: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The whole flight the script plans as a polyline (n, 3) [north, east, alt]: the climb
+    from home, the scenario's path (the hover point, the square's legs, or the helix sampled
+    every 5 cm), and the descent below its end; and a (n - 1,) mask of the path's segments
+    (True) against the climb and descent."""
     import importlib
 
     from gcs_scripts.geometry import Waypoint, square_corners
@@ -51,35 +54,46 @@ def planned_path(scenario: str, argv: list[str]) -> np.ndarray:
     mod = importlib.import_module(f"gcs_scripts.{SCRIPTS[scenario]}")
     args = mod.parser().parse_args(argv)
     if scenario in ("takeoff", "hover"):
-        return np.array([[0.0, 0.0, args.alt]] * 2)
-    if scenario == "square":
-        return np.array(square_corners(args.side, Waypoint(0.0, 0.0, args.alt)))
-    from gcs_scripts.helix import helix
-    h = helix(args)
-    return np.array([h.point(u) for u in np.linspace(0.0, 1.0, max(2, int(h.length / 0.05)))])
+        path = np.array([[0.0, 0.0, args.alt]])
+    elif scenario == "square":
+        path = np.array(square_corners(args.side, Waypoint(0.0, 0.0, args.alt)))
+    else:
+        from gcs_scripts.helix import helix
+        h = helix(args)
+        path = np.array([h.point(u) for u in np.linspace(0.0, 1.0, max(2, int(h.length / 0.05)))])
+    ground = lambda p: [p[0], p[1], 0.0]  # noqa: E731
+    poly = np.vstack([ground(path[0]), path, ground(path[-1])])
+    mask = np.zeros(len(poly) - 1, bool)
+    mask[1:-1] = True
+    if len(path) == 1:
+        mask[:] = True  # a hover point: the whole column counts
+    return poly, mask
 
 
-def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Shortest distance (m) from each point (n, 3) to the polyline (m, 3)."""
+def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Shortest distance (m) from each point (n, 3) to the polyline (m, 3), and the index of
+    the nearest segment."""
     a, b = poly[:-1], poly[1:]
     ab = b - a
     L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
-    out = np.empty(len(points))
+    dist, seg = np.empty(len(points)), np.empty(len(points), int)
     for i0 in range(0, len(points), 512):
         p = points[i0:i0 + 512, None, :]
         s = np.clip(np.sum((p - a) * ab, axis=2) / L2, 0.0, 1.0)
         d = np.linalg.norm(p - (a + s[..., None] * ab), axis=2)
-        out[i0:i0 + 512] = d.min(axis=1)
-    return out
+        seg[i0:i0 + 512] = d.argmin(axis=1)
+        dist[i0:i0 + 512] = d.min(axis=1)
+    return dist, seg
 
 
 @dataclass(frozen=True)
 class PathCheck:
-    rms_m: float  # RMS distance to the planned path while at altitude
-    max_m: float
-    at_alt_s: float  # time spent at altitude (within 0.3 m of the path's lowest altitude or above)
-    alt_err_m: float  # first hover altitude minus the planned one (takeoff accuracy)
-    landed: bool  # on the ground at the end (within 5 cm of resting height, at rest)
+    rms_m: float  # RMS distance to the scenario's path, over the points nearest to it (not the climb/descent)
+    max_m: float  # largest distance to the planned flight (climb and descent included), airborne
+    at_alt_s: float  # time spent nearest to the scenario's path
+    alt_err_m: float  # altitude over the first 5 s of hovering (|v_up| < 5 cm/s) minus the planned one
+    held_s: float  # longest time spent continuously within 0.2 m of the path's last point
+    landed: bool  # on the ground at the end (CoM within 3 cm of its resting height)
     disarmed: bool  # rotors stopped at the end
 
 
@@ -88,16 +102,22 @@ def check_flight(truth_path: Path, scenario: str, argv: list[str], rest_height: 
     with np.load(truth_path) as f:
         t, X, applied = f["t"], f["state"], f["applied"]
     nea = np.column_stack([X[:, 1], X[:, 0], X[:, 2] - rest_height])
-    path = planned_path(scenario, argv)
-    at_alt = nea[:, 2] > path[:, 2].min() - 0.3
-    d = distance_to_polyline(nea[at_alt][::5], path)
+    poly, mission = planned_path(scenario, argv)
+    path = poly[1:-1]
+    airborne = nea[:, 2] > 0.05
+    d, seg = distance_to_polyline(nea[airborne][::5], poly)
+    on_path = mission[seg]
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
-    first = nea[at_alt][:, 2]
-    settle = first[min(len(first) - 1, int(3.0 / dt))] if len(first) and dt else np.nan  # 3 s after reaching it
-    speed_end = float(np.linalg.norm(X[-1, 8:11]))
-    return PathCheck(rms_m=float(np.sqrt(np.mean(d**2))) if len(d) else np.inf, max_m=float(d.max()) if len(d) else np.inf,
-                     at_alt_s=float(at_alt.sum() * dt), alt_err_m=float(settle - path[0, 2]),
-                     landed=bool(abs(X[-1, 2] - rest_height) < 0.05 and speed_end < 0.05),
+    hovering = np.flatnonzero((np.abs(X[:, 10]) < 0.05) & (nea[:, 2] > 0.5 * path[0, 2]))
+    settle = float(np.median(nea[hovering[:int(5.0 / dt)], 2])) if len(hovering) and dt else np.nan  # first 5 s
+    near = np.linalg.norm(nea - path[-1], axis=1) < HOLD_RADIUS_M
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], near.astype(np.int8), [0]])))
+    held = float(np.max(edges[1::2] - edges[::2]) * dt) if len(edges) else 0.0
+    dm = d[on_path]
+    return PathCheck(held_s=held, rms_m=float(np.sqrt(np.mean(dm**2))) if len(dm) else np.inf,
+                     max_m=float(d.max()) if len(d) else np.inf, at_alt_s=float(on_path.sum() * 5 * dt),
+                     alt_err_m=float(settle - path[0, 2]),
+                     landed=bool(abs(X[-1, 2] - rest_height) < 0.03),
                      disarmed=bool(np.all(applied[-1, 2:] < 1.0)))
 
 
@@ -126,6 +146,6 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
     out = {"scenario": scenario, "mode": "split", "via": "mavsdk", "seed": seed, "estimator": estimator,
            "script_exit_code": code, "sim_time_s": sim_s, "wall_time_s": wall, "rtf": sim_s / wall,
            "path_rms_m": check.rms_m, "path_max_m": check.max_m, "time_at_altitude_s": check.at_alt_s,
-           "takeoff_alt_err_m": check.alt_err_m, "landed": check.landed, "disarmed": check.disarmed}
+           "takeoff_alt_err_m": check.alt_err_m, "held_s": check.held_s, "landed": check.landed, "disarmed": check.disarmed}
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
     return out

@@ -83,8 +83,18 @@ def paper_to_ned(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray,
             frames.euler_zyx_from_R(R_ned_frd), frames.flu_to_frd(omega_flu))
 
 
+def _i(x: float, lo: int = -(2**31), hi: int = 2**31 - 1) -> int:
+    """A MAVLink integer field from a float: rounded, clamped, 0 if not finite (a diverged
+    estimate must never stop the telemetry)."""
+    return int(min(max(round(x), lo), hi)) if math.isfinite(x) else 0
+
+
+def _u16(x: float) -> int:
+    return _i(x, 0, 65535)
+
+
 def _degE7(x: float) -> int:
-    return int(round(x * 1e7))
+    return _i(x * 1e7)
 
 
 def heartbeat(s: Snapshot, mav):
@@ -108,9 +118,9 @@ def local_position_ned(s: Snapshot, mav):
 
 def global_position_int(s: Snapshot, mav):
     v = s.vel_ned
-    hdg = int(round(math.degrees(s.euler[2]) % 360.0 * 100)) % 36000
-    return mav.global_position_int_encode(s.ms, _degE7(s.lat_deg), _degE7(s.lon_deg), int(round(s.alt_amsl_m * 1000)),
-                                          int(round(-s.pos_ned[2] * 1000)), *(int(round(c * 100)) for c in v), hdg)
+    hdg = _i(math.degrees(s.euler[2]) % 360.0 * 100) % 36000
+    return mav.global_position_int_encode(s.ms, _degE7(s.lat_deg), _degE7(s.lon_deg), _i(s.alt_amsl_m * 1000),
+                                          _i(-s.pos_ned[2] * 1000), *(_i(c * 100) for c in v), hdg)
 
 
 def gps_raw_int(s: Snapshot, mav):
@@ -118,11 +128,11 @@ def gps_raw_int(s: Snapshot, mav):
     if g is None:
         return mav.gps_raw_int_encode(s.us, 0, 0, 0, 0, 65535, 65535, 65535, 65535, 0)
     vh = math.hypot(g.vel_ned[0], g.vel_ned[1])
-    cog = int(round(math.degrees(math.atan2(g.vel_ned[1], g.vel_ned[0])) % 360.0 * 100)) % 36000
-    return mav.gps_raw_int_encode(int(round(g.t * 1e6)), g.fix_type, _degE7(g.lat_deg), _degE7(g.lon_deg),
-                                  int(round(g.alt_m * 1000)), min(65535, int(round(g.eph_m * 100))),
-                                  min(65535, int(round(g.epv_m * 100))), int(round(vh * 100)), cog, g.satellites,
-                                  int(round(g.alt_m * 1000)), int(round(g.eph_m * 1000)), int(round(g.epv_m * 1000)))
+    cog = _i(math.degrees(math.atan2(g.vel_ned[1], g.vel_ned[0])) % 360.0 * 100) % 36000
+    return mav.gps_raw_int_encode(_i(g.t * 1e6), g.fix_type, _degE7(g.lat_deg), _degE7(g.lon_deg),
+                                  _i(g.alt_m * 1000), _u16(g.eph_m * 100),
+                                  _u16(g.epv_m * 100), _u16(vh * 100), cog, g.satellites,
+                                  _i(g.alt_m * 1000), _i(g.eph_m * 1000), _i(g.epv_m * 1000))
 
 
 def sys_status(s: Snapshot, mav):
@@ -132,8 +142,8 @@ def sys_status(s: Snapshot, mav):
     health = EXTENSION_USED | CONTROL_BITS | (PREARM_CHECK if s.armable else 0)
     for name, ok in s.sensors_healthy.items():
         health |= SENSOR_BITS[name] if ok else 0
-    return mav.sys_status_encode(present, present, health, 0, int(round(s.battery_v * 1000)),
-                                 int(round(s.battery_a * 100)), int(round(s.battery_remaining * 100)), 0, 0, 0, 0, 0, 0)
+    return mav.sys_status_encode(present, present, health, 0, _i(s.battery_v * 1000),
+                                 _i(s.battery_a * 100), _i(s.battery_remaining * 100), 0, 0, 0, 0, 0, 0)
 
 
 def extended_sys_state(s: Snapshot, mav):
@@ -143,19 +153,19 @@ def extended_sys_state(s: Snapshot, mav):
 def home_position(s: Snapshot, mav):
     h = s.home
     x, y, z = frames.geodetic_to_ned(h.lat_deg, h.lon_deg, h.alt_m, s.origin)
-    return mav.home_position_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), int(round(h.alt_m * 1000)),
+    return mav.home_position_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), _i(h.alt_m * 1000),
                                     float(x), float(y), float(z), (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0, s.us)
 
 
 def gps_global_origin(s: Snapshot, mav):
     h = s.origin
-    return mav.gps_global_origin_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), int(round(h.alt_m * 1000)), s.us)
+    return mav.gps_global_origin_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), _i(h.alt_m * 1000), s.us)
 
 
 def vfr_hud(s: Snapshot, mav):
     v = s.vel_ned
-    throttle = int(round(100 * np.mean(s.actuators[2:]) / s.actuator_limits[2]))
-    return mav.vfr_hud_encode(0.0, float(math.hypot(v[0], v[1])), int(round(math.degrees(s.euler[2]))) % 360,
+    throttle = _u16(100 * np.mean(s.actuators[2:]) / s.actuator_limits[2])
+    return mav.vfr_hud_encode(0.0, float(math.hypot(v[0], v[1])), _i(math.degrees(s.euler[2])) % 360,
                               throttle, s.alt_amsl_m, float(-v[2]))
 
 
@@ -166,17 +176,17 @@ def altitude(s: Snapshot, mav):
 
 def battery_status(s: Snapshot, mav):
     cells = [65535] * 10
-    cells[0] = min(65534, int(round(s.battery_v * 1000)))
+    cells[0] = _i(s.battery_v * 1000, 0, 65534)
     return mav.battery_status_encode(0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 32767,
-                                     cells, int(round(s.battery_a * 100)), int(round(s.battery_used_mah)), -1,
-                                     int(round(s.battery_remaining * 100)))
+                                     cells, _i(s.battery_a * 100), _i(s.battery_used_mah), -1,
+                                     _i(s.battery_remaining * 100))
 
 
 def servo_output_raw(s: Snapshot, mav):
     """Actuators as PWM: 1500 +- 500 us over the symmetric servo-torque range, 1000-2000 over the rotor range."""
     a, lim = s.actuators, s.actuator_limits
-    pwm = [int(round(1500 + 500 * a[0] / lim[0])), int(round(1500 + 500 * a[1] / lim[1])),
-           int(round(1000 + 1000 * a[2] / lim[2])), int(round(1000 + 1000 * a[3] / lim[3]))]
+    pwm = [_u16(1500 + 500 * a[0] / lim[0]), _u16(1500 + 500 * a[1] / lim[1]),
+           _u16(1000 + 1000 * a[2] / lim[2]), _u16(1000 + 1000 * a[3] / lim[3])]
     return mav.servo_output_raw_encode(s.us & 0xFFFFFFFF, 0, *pwm, 0, 0, 0, 0)
 
 

@@ -125,3 +125,15 @@ def test_command_int_positions_become_degrees_and_amsl():
     amsl = mav.command_int_encode(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, 0.0,
                                   473977420, 85455940, 495.0)
     assert command_params(amsl, 488.0)[6] == 495.0
+
+
+def test_a_diverged_estimate_still_encodes_every_message():
+    """NaN state (a diverged EKF) must never stop the telemetry: integer fields become 0."""
+    nan3 = np.full(3, np.nan)
+    s = snapshot(pos_ned=nan3, vel_ned=nan3, quat=np.full(4, np.nan), euler=(np.nan,) * 3, omega_frd=nan3,
+                 lat_deg=np.nan, lon_deg=np.nan, alt_amsl_m=np.nan, actuators=np.full(4, np.nan), battery_v=np.nan)
+    mav = wire.new_mavlink(1, 1)
+    for msg_id, build in telemetry.BUILDERS.items():
+        out = roundtrip(build(s, mav))
+        assert out.get_msgId() == msg_id
+    assert roundtrip(telemetry.global_position_int(s, mav)).lat == 0

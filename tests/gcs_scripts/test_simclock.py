@@ -97,13 +97,18 @@ def test_next_tick_is_strictly_later_and_skips_missed_ticks():
     assert next_tick(10.0, 10.5, 0.05) == pytest.approx(10.55)
 
 
-def test_offboard_setpoint_is_ned_and_holds_the_end():
+def test_offboard_setpoint_is_ned_with_the_path_velocity_and_holds_the_end():
     h = Helix(radius=2.0, turns=0.25, climb=1.0, start=Waypoint(0.0, 0.0, 2.0))
-    sp = setpoint(h, 0.0, 10.0, 45.0)
+    sp, vel = setpoint(h, 0.0, 10.0, 45.0)
     assert (sp.north_m, sp.east_m, sp.down_m, sp.yaw_deg) == pytest.approx((0.0, 0.0, -2.0, 45.0))
+    # at the start the circle heads north (counter-clockwise about a centre to the west), climbing
+    speed = h.length / 10.0
+    assert math.hypot(vel.north_m_s, vel.east_m_s, vel.down_m_s) == pytest.approx(speed, rel=1e-3)
+    assert vel.north_m_s > 0 and abs(vel.east_m_s) < 1e-3 * speed and vel.down_m_s == pytest.approx(-0.1, rel=1e-3)
     for elapsed in (10.0, 13.0):
-        sp = setpoint(h, elapsed, 10.0, 45.0)
+        sp, vel = setpoint(h, elapsed, 10.0, 45.0)
         assert (sp.north_m, sp.east_m, sp.down_m) == pytest.approx((2.0, -2.0, -3.0))
+        assert (vel.north_m_s, vel.east_m_s, vel.down_m_s) == (0.0, 0.0, 0.0)
 
 
 def test_health_problems_name_the_missing_checks():

@@ -10,7 +10,7 @@ import numpy as np
 
 from autopilot.flight_log import AutopilotLog
 from autopilot.flight_stack import FlightStack
-from autopilot.hil_client import HilClient
+from autopilot.hil_client import HilClient, ScenarioPilot
 from coax_model import wire
 from sitl.core import SimulatorCore
 
@@ -65,7 +65,7 @@ def test_sensor_timeout_is_reported_commands_stop_and_the_client_reconnects():
     sim = RawSim()
     said: list[str] = []
     log = AutopilotLog()
-    client = HilClient(FlightStack(AF, estimator="ekf"), None, host="127.0.0.1", port=sim.port, log=log,
+    client = HilClient((stack := FlightStack(AF, estimator="ekf")), ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port, log=log,
                        say=lambda text, file=None: said.append(text), sensor_timeout_s=TIMEOUT_S)
     th = threading.Thread(target=client.run, kwargs={"connect_deadline_s": 5.0, "until_done": False}, daemon=True)
     th.start()
@@ -100,7 +100,7 @@ def test_truth_client_flies_on_the_ground_truth_message():
     sim = RawSim()
     sim.core.plant.state[:8] = [0.3, -0.2, 1.5, 0.05, -0.04, 0.7, 0.02, -0.01]
     sim.core.plant.state[8:11] = [0.1, 0.2, -0.3]
-    client = HilClient(FlightStack(AF, estimator="truth"), None, host="127.0.0.1", port=sim.port,
+    client = HilClient((stack := FlightStack(AF, estimator="truth")), ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port,
                        say=lambda *a, **k: None)
     th = threading.Thread(target=client.run, kwargs={"connect_deadline_s": 5.0, "until_done": False}, daemon=True)
     th.start()

@@ -103,6 +103,7 @@ class Vehicle:
         self._job: Iterator[None] | None = None
         self._t = 0.0
         self._taking_off = False
+        self._takeoff_alt = math.nan  # NAV_TAKEOFF's altitude (m AMSL) while disarmed, for the arming
         self._was_armed = False
         self._events: list[tuple[str, object]] = []
 
@@ -148,7 +149,7 @@ class Vehicle:
         self.home = self._geodetic(self.stack.q[:3])
         self._sync()
         if self.mode is Mode.TAKEOFF:
-            self._run(self._takeoff_job(math.nan))
+            self._run(self._takeoff_job(self._takeoff_alt))
         elif self.mode is Mode.MISSION and self._items:
             self._run(self._mission_job())
         elif self.mode is Mode.OFFBOARD and self._fresh_setpoint(t):
@@ -173,10 +174,12 @@ class Vehicle:
 
     def takeoff(self, t: float, alt_amsl_m: float = math.nan) -> tuple[int, str]:
         """NAV_TAKEOFF: climb in place to alt_amsl_m (NaN or below home + 1 m: MIS_TAKEOFF_ALT
-        above home), then Hold."""
+        above home), then Hold. Disarmed: Takeoff mode, and the climb starts at arming."""
         self._t = t
-        if not self.armed:
-            return TEMPORARILY_REJECTED, "Takeoff denied: disarmed"
+        if not self.armed:  # as PX4: switch to Takeoff; arming next starts the climb (QGC's order)
+            self._takeoff_alt = alt_amsl_m
+            self._set_mode(Mode.TAKEOFF)
+            return ACCEPTED, ""
         if self.stack.commander.touched_down:
             return TEMPORARILY_REJECTED, "Takeoff denied: landing"
         self._set_mode(Mode.TAKEOFF)

@@ -106,8 +106,6 @@ def test_arm_takeoff_land_through_commands(loop):
 
 def test_denials_and_unsupported(loop):
     t0 = loop.t
-    loop.send(long(loop, M.MAV_CMD_NAV_TAKEOFF))  # disarmed
-    assert ack_of(loop, M.MAV_CMD_NAV_TAKEOFF, t0).result == M.MAV_RESULT_TEMPORARILY_REJECTED
     loop.send(long(loop, M.MAV_CMD_DO_SET_MODE, 0, 4, 4))  # no custom bit (MAVProxy "mode 4")
     assert ack_of(loop, M.MAV_CMD_DO_SET_MODE, t0).result == M.MAV_RESULT_UNSUPPORTED
     loop.send(long(loop, M.MAV_CMD_DO_SET_MODE, 1, 4, 4))  # Mission without a mission
@@ -171,3 +169,17 @@ def test_lqr_weight_parameter_redesigns_the_controller_and_bad_values_are_refuse
     K1 = loop.vehicle.stack.controller.design.K.copy()
     loop.send(loop.gcs.param_set_encode(1, 1, b"COAX_LQR_R_TP", -1.0, M.MAV_PARAM_TYPE_REAL32))
     assert loop.params["COAX_LQR_R_TP"] > 0 and np.array_equal(loop.vehicle.stack.controller.design.K, K1)
+
+
+def test_qgc_takeoff_order_takeoff_then_arm_climbs_to_the_amsl_altitude(loop):
+    """QGroundControl sends NAV_TAKEOFF (p7 = AMSL) while disarmed, then arms after the ACK."""
+    t0 = loop.t
+    amsl = loop.core.home.alt_m + 3.0
+    loop.send(long(loop, M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, NAN, NAN, NAN, amsl))
+    assert ack_of(loop, M.MAV_CMD_NAV_TAKEOFF, t0).result == 0
+    assert loop.vehicle.mode is Mode.TAKEOFF and not loop.vehicle.armed
+    loop.run(0.5)
+    assert loop.pos()[2] == pytest.approx(loop.core.plant.airframe.rest_height, abs=0.01)  # waits for arming
+    loop.send(long(loop, M.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    assert loop.run(25.0, until=lambda lp: lp.vehicle.mode is Mode.HOLD)
+    assert loop.pos()[2] - loop.core.plant.airframe.rest_height == pytest.approx(3.0, abs=0.1)

@@ -203,7 +203,6 @@ def test_denials_return_the_px4_codes_and_a_reason():
     loop = Loop()
     v = loop.vehicle
     loop.run(0.1)
-    assert v.takeoff(loop.t) == (TEMPORARILY_REJECTED, "Takeoff denied: disarmed")
     assert v.mission_start(loop.t) == (DENIED, "Mission start denied: no mission")
     assert v.set_mode(loop.t, Mode.MISSION) == (DENIED, "Mission denied: no mission")
     assert v.mission_state == NO_MISSION

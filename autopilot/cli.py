@@ -33,6 +33,7 @@ def _gains(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     import dataclasses
     import signal
+    import time
     from pathlib import Path
 
     from coax_model.wire import TCP_BASE_PORT
@@ -45,6 +46,7 @@ def _run(args: argparse.Namespace) -> int:
     from .hil_client import HilClient, ScenarioPilot
     from .warmup import warm_up
     from .mavlink.params import ParamStore, default_params_path
+    from .mavlink.link import GCS
     from .mavlink.udp import open_links
     from .scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 
@@ -57,6 +59,7 @@ def _run(args: argparse.Namespace) -> int:
     ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
                            delay_samples=args.delay_samples)
     endpoints: dict = {}
+    tap = None
     if args.scenario:
         stack = FlightStack(af, ctl, estimator=args.estimator)
         params = ScenarioParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ScenarioParams)})
@@ -65,9 +68,26 @@ def _run(args: argparse.Namespace) -> int:
         store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
         vehicle, module = build_vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
         stack = vehicle.stack
-        endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host)
+        tap = None
+        if args.log_dir:  # the GCS link's traffic, both ways, as QGroundControl records it (wall-clock stamps)
+            from .logger.tlog import TlogWriter
+            Path(args.log_dir).mkdir(parents=True, exist_ok=True)
+            tlog = TlogWriter(Path(args.log_dir) / "gcs.tlog")
+            tap = lambda link, data: tlog.write(data, time.time_ns() // 1000) if link == GCS else None  # noqa: E731
+        endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host, tap=tap)
         pilot = GcsLoop(vehicle, module, endpoints)
-    log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s)) if args.log_dir else None
+    log = None
+    if args.log_dir:
+        from .logger.flight_ulog import FlightUlog
+        Path(args.log_dir).mkdir(parents=True, exist_ok=True)
+        values = {n: store[n] for n in store.names} if not args.scenario else {
+            "COAX_FF_EN": int(ctl.feedforward), "COAX_INT_EN": int(ctl.integral)}
+        ulog = FlightUlog(Path(args.log_dir) / "autopilot.ulg", values,
+                          {"scenario": args.scenario or "gcs", "estimator": args.estimator, "process": "coax-autopilot"},
+                          airframe=af)
+        if not args.scenario:
+            store.subscribe(ulog.param)
+        log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s), ulog=ulog)
     client = HilClient(stack, pilot, host=host, port=int(port), instance=args.instance, log=log)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: client.stop())
@@ -83,10 +103,13 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         for ep in endpoints.values():
             ep.close()
+        if tap is not None:
+            tlog.close()
     if log is not None:
         out = Path(args.log_dir)
         out.mkdir(parents=True, exist_ok=True)
         log.save(out / "autopilot.npz")
+        log.close()
         print(f"coax-autopilot: wrote {out / 'autopilot.npz'} ({client.steps} steps)", flush=True)
     return 0 if ok or client.stopping else 1
 

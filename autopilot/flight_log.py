@@ -1,6 +1,6 @@
 """Flight records on the autopilot side: per-step rows and the raw sensor samples (as rows
-in the paper's frame W, via the frames module). Written as npz; the launcher merges them with
-the simulator's truth log."""
+in the paper's frame W, via the frames module), written as npz at the end (the launcher merges
+them with the simulator's truth log), and optionally the flight's ULog as it flies."""
 from __future__ import annotations
 
 import time
@@ -14,6 +14,7 @@ from coax_model.samples import BaroSample, GpsSample, ImuSample
 
 if TYPE_CHECKING:
     from .flight_stack import FlightStack
+    from .logger.flight_ulog import FlightUlog
 
 
 class Rows:
@@ -80,16 +81,26 @@ class AutopilotLog:
     _COLUMNS = {"t": (0, 1), "estimate": (1, 17), "reference": (17, 32), "reference_yaw": (32, 35),
                 "q_ref": (35, 43), "command": (43, 47), "wall": (47, 48)}
 
-    def __init__(self, sensors: SensorLog | None = None):
+    ESTIMATOR_EVERY = 12  # steps between EKF records in the ULog (~20 Hz at 250 Hz)
+
+    def __init__(self, sensors: SensorLog | None = None, ulog: FlightUlog | None = None):
         self.sensors = sensors  # the raw sensor samples, as rows in W
+        self.ulog = ulog  # the flight's ULog, written as it flies (flushed every wall second)
         self._rows = Rows(48)
         self._phase: list[str] = []
+
+    def add_sample(self, s) -> None:
+        """A raw sensor sample, into the rows and the ULog."""
+        if self.sensors is not None:
+            self.sensors.add(s)
+        if self.ulog is not None:
+            self.ulog.sensor(s)
 
     @property
     def n(self) -> int:
         return self._rows.n
 
-    def record(self, t: float, stack: FlightStack, cmd: np.ndarray) -> None:
+    def record(self, t: float, stack: FlightStack, cmd: np.ndarray, mode=None) -> None:
         r = self._rows.next()
         ref = stack.reference
         r[0] = t
@@ -104,6 +115,15 @@ class AutopilotLog:
         r[43:47] = cmd
         r[47] = time.perf_counter()
         self._phase.append(stack.phase.value)
+        if self.ulog is not None:
+            self.ulog.step(t, None, r[1:17], r[17:32], r[32:35], r[35:43], r[43:47], None, stack.phase.value, mode)
+            est = stack.estimator
+            if est is not None and est.ekf.aligned and self._rows.n % self.ESTIMATOR_EVERY == 0:
+                self.ulog.estimator(t, est.ekf.estimate)
+
+    def close(self) -> None:
+        if self.ulog is not None:
+            self.ulog.close()
 
     def arrays(self) -> dict[str, np.ndarray]:
         a = self._rows.array()

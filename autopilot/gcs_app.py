@@ -60,6 +60,10 @@ class GcsLoop:
     def __init__(self, vehicle: Vehicle, module: MavlinkModule, endpoints: dict):
         self.vehicle, self.module, self.endpoints = vehicle, module, endpoints
 
+    @property
+    def mode(self):
+        return self.vehicle.mode
+
     def step(self, t: float, samples: list):
         module = self.module
         for s in samples:

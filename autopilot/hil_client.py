@@ -47,9 +47,15 @@ class Pilot(Protocol):
     def done(self) -> bool:
         """The flight is over (the client may stop)."""
 
+    @property
+    def mode(self):
+        """The flight mode (``autopilot.modes.Mode``), None without one."""
+
 
 class ScenarioPilot:
     """A scenario script (``ScenarioDriver``, or none: stay on the ground) flying the stack."""
+
+    mode = None  # scenarios fly without PX4 modes
 
     def __init__(self, stack: FlightStack, driver: ScenarioDriver | None):
         self.stack, self.driver = stack, driver
@@ -72,7 +78,7 @@ class HilClient:
                  sensor_timeout_s: float = SENSOR_TIMEOUT_S):
         self.stack, self.pilot = stack, pilot
         self.host, self.port = host, port
-        self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
+        self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID, fast=True)
         self.scaling = wire.ActuatorScaling.from_airframe(stack.airframe)
         self.log = log
         self.say = say
@@ -155,8 +161,8 @@ class HilClient:
     def _step(self, t_usec: int, samples: list) -> None:
         t = t_usec / 1e6
         if t_usec <= self.last_usec:  # a step repeated after a reconnection: answer, don't re-handle
-            self.sock.sendall(wire.pack(self.mav, wire.encode_actuator_controls(
-                t_usec, self.last_cmd, self.scaling, self.stack.commander.armed)))
+            self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, self.last_cmd, self.scaling,
+                                                           self.stack.commander.armed))
             return
         self.last_usec = t_usec
         truth = self.truth
@@ -169,14 +175,14 @@ class HilClient:
                     truth.handle(s)
             if truth.ready:
                 self.stack.set_truth(*truth.state())
-        if self.log is not None and self.log.sensors is not None:
+        if self.log is not None:
             for s in samples:
-                self.log.sensors.add(s)
+                self.log.add_sample(s)
         cmd = self.last_cmd = self.pilot.step(t, samples)
         armed = self.stack.commander.armed
         if truth is not None:
             truth.torques = cmd[:2].copy()
-        self.sock.sendall(wire.pack(self.mav, wire.encode_actuator_controls(t_usec, cmd, self.scaling, armed)))
+        self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
         if self.log is not None:
-            self.log.record(t, self.stack, cmd)
+            self.log.record(t, self.stack, cmd, self.pilot.mode)
         self.steps += 1

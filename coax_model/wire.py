@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from . import fastcodec
 from .frames import Home
 from .samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
 
@@ -77,11 +78,13 @@ class WireError(ValueError):
 
 
 # --- MAVLink framing helpers (encoder instance without a file) ------------------------------
-def new_mavlink(src_system: int, src_component: int) -> mavlink.MAVLink:
+def new_mavlink(src_system: int, src_component: int, fast: bool = False) -> mavlink.MAVLink:
     """A MAVLink 2 encoder/parser without a file: ``pack(mav, msg)`` to encode,
     ``mav.parse_buffer(data)`` on whole received buffers (never byte by byte). Bad bytes
-    come back as ``MAVLink_bad_data`` items instead of raising (robust parsing)."""
-    mav = mavlink.MAVLink(None, srcSystem=src_system, srcComponent=src_component)
+    come back as ``MAVLink_bad_data`` items instead of raising (robust parsing). ``fast``:
+    the per-step messages are parsed by ``fastcodec`` (FastMessage tuples, same fields)."""
+    cls = fastcodec.FastMAVLink if fast else mavlink.MAVLink
+    mav = cls(None, srcSystem=src_system, srcComponent=src_component)
     mav.robust_parsing = True
     return mav
 
@@ -135,6 +138,10 @@ def _clip_int(x: float, lo: int, hi: int) -> int:
 # --- HIL_SENSOR (#107): IMU every step, mag and baro when due --------------------------------
 def encode_hil_sensor(imu: ImuSample, mag: MagSample | None = None,
                       baro: BaroSample | None = None) -> mavlink.MAVLink_hil_sensor_message:
+    return mavlink.MAVLink_hil_sensor_message(*_hil_sensor_fields(imu, mag, baro))
+
+
+def _hil_sensor_fields(imu: ImuSample, mag: MagSample | None, baro: BaroSample | None) -> tuple:
     """HIL_SENSOR id 0 for one sensor tick: accel (m/s^2, specific force) and gyro (rad/s) in
     body FRD; mag (gauss, FRD) and baro (abs_pressure hPa, pressure_alt m, temperature degC)
     only when given, with their whole fields_updated groups (ACCEL 7 | GYRO 56, MAG 448,
@@ -158,8 +165,7 @@ def encode_hil_sensor(imu: ImuSample, mag: MagSample | None = None,
     else:
         v += (0.0, 0.0, 0.0)
     v = _f32s(_F32x12, *v)
-    return mavlink.MAVLink_hil_sensor_message(usec, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8],
-                                              v[9], 0.0, v[10], v[11], fields, 0)
+    return (usec, *v[:10], 0.0, v[10], v[11], fields, 0)
 
 
 def decode_hil_sensor(msg) -> list:
@@ -199,6 +205,10 @@ def _u16_cm(x_m: float) -> int:
 
 
 def encode_hil_gps(s: GpsSample) -> mavlink.MAVLink_hil_gps_message:
+    return mavlink.MAVLink_hil_gps_message(*_hil_gps_fields(s))
+
+
+def _hil_gps_fields(s: GpsSample) -> tuple:
     """HIL_GPS as PX4 reads it: lat/lon degE7, alt mm (AMSL), eph/epv cm (PX4 reads them as
     cm, the spec says DOP x 100), vel (ground speed) cm/s, vn/ve/vd cm/s NED, cog cdeg
     [0, 36000) or 65535 when not moving, fix_type, satellites_visible; time_usec = the
@@ -207,10 +217,9 @@ def encode_hil_gps(s: GpsSample) -> mavlink.MAVLink_hil_gps_message:
     vn, ve, vd = (_clip_int(x * 100.0, *_INT16) for x in (v[0], v[1], v[2]))
     speed = _clip_int(math.hypot(v[0], v[1]) * 100.0, 0, GPS_UNKNOWN_U16 - 1)
     cog = GPS_UNKNOWN_U16 if speed == 0 else int(round(math.degrees(math.atan2(v[1], v[0])) * 100.0)) % 36000
-    return mavlink.MAVLink_hil_gps_message(
-        time_usec(s.t), int(s.fix_type), int(round(s.lat_deg * 1e7)), int(round(s.lon_deg * 1e7)),
-        int(round(s.alt_m * 1000.0)), _u16_cm(s.eph_m), _u16_cm(s.epv_m), speed, vn, ve, vd, cog,
-        min(int(s.satellites), 255), 0, 0)
+    return (time_usec(s.t), int(s.fix_type), int(round(s.lat_deg * 1e7)), int(round(s.lon_deg * 1e7)),
+            int(round(s.alt_m * 1000.0)), _u16_cm(s.eph_m), _u16_cm(s.epv_m), speed, vn, ve, vd, cog,
+            min(int(s.satellites), 255), 0, 0)
 
 
 def decode_hil_gps(msg) -> GpsSample:
@@ -227,10 +236,17 @@ def quantize_gps(s: GpsSample) -> GpsSample:
 
 # --- hinge encoders: DEBUG_VECT (#250) "SERVO_ENC" --------------------------------------------
 def encode_servo(s: ServoSample) -> mavlink.MAVLink_debug_vect_message:
+    return mavlink.MAVLink_debug_vect_message(*_servo_fields(s))
+
+
+_SERVO_NAME = SERVO_ENCODER_NAME.encode()
+
+
+def _servo_fields(s: ServoSample) -> tuple:
     """DEBUG_VECT name "SERVO_ENC": x = theta_p, y = theta_r (rad, float32), z = 0, time_usec
     the sample's sim time. PX4's simulator protocol has no message for the hinge angles."""
     x, y = _f32s(_F32x2, *s.angles.tolist())
-    return mavlink.MAVLink_debug_vect_message(SERVO_ENCODER_NAME.encode(), time_usec(s.t), x, y, 0.0)
+    return (_SERVO_NAME, time_usec(s.t), x, y, 0.0)
 
 
 def decode_servo(msg) -> ServoSample | None:
@@ -253,8 +269,23 @@ def encode_step(samples: list) -> list:
     """The messages of one sensor tick's samples (``SensorSuite.update``'s list), in wire order:
     HIL_GPS (if a fix is due), DEBUG_VECT SERVO_ENC (if due), then HIL_SENSOR id 0, which
     closes the step. The tick must have an ImuSample (the IMU sets the sensor clock)."""
+    return [mavlink.mavlink_map[mid](*fields) for mid, fields in _step_fields(samples)]
+
+
+def step_frames(mav: mavlink.MAVLink, samples: list, truth: TruthSample | None = None,
+                home: Home = Home()) -> bytes:
+    """The bytes of one sensor step from ``mav``: HIL_STATE_QUATERNION of ``truth`` if given,
+    then ``encode_step(samples)``; the same bytes as packing those messages with ``pack``, built
+    by ``fastcodec`` without message objects."""
+    frames_ = [fastcodec.pack(mav, MSG_HIL_STATE_QUATERNION, _ground_truth_fields(truth, home))] if truth is not None else []
+    frames_ += [fastcodec.pack(mav, mid, fields) for mid, fields in _step_fields(samples)]
+    return b"".join(frames_)
+
+
+def _step_fields(samples: list) -> list[tuple[int, tuple]]:
+    """(message id, constructor fields) of encode_step's messages, in wire order."""
     imu = mag = baro = None
-    out = []
+    gps, servo = [], []
     for s in samples:
         if isinstance(s, ImuSample):
             imu = s
@@ -263,16 +294,14 @@ def encode_step(samples: list) -> list:
         elif isinstance(s, BaroSample):
             baro = s
         elif isinstance(s, GpsSample):
-            out.append(encode_hil_gps(s))
+            gps.append((MSG_HIL_GPS, _hil_gps_fields(s)))
         elif isinstance(s, ServoSample):
-            out.append(encode_servo(s))
+            servo.append((MSG_DEBUG_VECT, _servo_fields(s)))
         else:
             raise TypeError(f"not a sensor sample: {s!r}")
     if imu is None:
         raise ValueError("a sensor step needs an ImuSample (HIL_SENSOR carries the clock)")
-    out.sort(key=lambda m: m.get_msgId() == MSG_DEBUG_VECT)  # HIL_GPS before SERVO_ENC
-    out.append(encode_hil_sensor(imu, mag, baro))
-    return out
+    return gps + servo + [(MSG_HIL_SENSOR, _hil_sensor_fields(imu, mag, baro))]  # HIL_GPS before SERVO_ENC
 
 
 def decode_message(msg) -> list:
@@ -466,6 +495,10 @@ def ground_truth(truth: TruthSample, home: Home = Home()) -> GroundTruth:
 
 def encode_ground_truth(gt: GroundTruth | TruthSample, home: Home = Home()
                         ) -> mavlink.MAVLink_hil_state_quaternion_message:
+    return mavlink.MAVLink_hil_state_quaternion_message(*_ground_truth_fields(gt, home))
+
+
+def _ground_truth_fields(gt: GroundTruth | TruthSample, home: Home) -> tuple:
     """HIL_STATE_QUATERNION as Gazebo-classic fills it: quaternion FRD -> NED, rates FRD rad/s,
     lat/lon degE7, alt mm, vx/vy/vz cm/s NED, ind/true airspeed cm/s (= ground speed, no
     wind), x/y/zacc = body-FRD acceleration (gravity not included) in m/s^2 * 1000 (the spec
@@ -480,9 +513,8 @@ def encode_ground_truth(gt: GroundTruth | TruthSample, home: Home = Home()
     speed = min(int(round(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * 100.0)), 65535)
     i = [min(max(int(round(x)), -32768), 32767) for x in
          (v[0] * 100.0, v[1] * 100.0, v[2] * 100.0, a[0] * 1000.0, a[1] * 1000.0, a[2] * 1000.0)]
-    return mavlink.MAVLink_hil_state_quaternion_message(
-        time_usec(t), list(f[:4]), f[4], f[5], f[6], int(round(lat * 1e7)), int(round(lon * 1e7)),
-        int(round(alt * 1000.0)), i[0], i[1], i[2], speed, speed, i[3], i[4], i[5])
+    return (time_usec(t), list(f[:4]), f[4], f[5], f[6], int(round(lat * 1e7)), int(round(lon * 1e7)),
+            int(round(alt * 1000.0)), i[0], i[1], i[2], speed, speed, i[3], i[4], i[5])
 
 
 def decode_ground_truth(msg) -> GroundTruth:
@@ -556,10 +588,21 @@ def encode_actuator_controls(t_usec: int, cmd, scaling: ActuatorScaling, armed: 
     """HIL_ACTUATOR_CONTROLS from a command [tau_p, tau_r, w1, w2]: controls[0..3] as
     ``_fractions``, the rest 0. mode = 1 | 128 if armed; flags = 1 (lockstep). ``t_usec`` = the
     time_usec of the HIL_SENSOR being answered."""
-    controls = [0.0] * N_CONTROLS
-    controls[:4] = _fractions(cmd, scaling, armed)
-    return mavlink.MAVLink_hil_actuator_controls_message(
-        int(t_usec), controls, MODE_CUSTOM | (MODE_ARMED if armed else 0), FLAG_LOCKSTEP if lockstep else 0)
+    return mavlink.MAVLink_hil_actuator_controls_message(*_actuator_fields(t_usec, cmd, scaling, armed, lockstep))
+
+
+def actuator_controls_frame(mav: mavlink.MAVLink, t_usec: int, cmd, scaling: ActuatorScaling, armed: bool,
+                            lockstep: bool = True) -> bytes:
+    """``pack(mav, encode_actuator_controls(...))`` without the message object (fastcodec)."""
+    return fastcodec.pack(mav, MSG_HIL_ACTUATOR_CONTROLS, _actuator_fields(t_usec, cmd, scaling, armed, lockstep))
+
+
+_ZERO_CONTROLS = (0.0,) * (N_CONTROLS - 4)
+
+
+def _actuator_fields(t_usec: int, cmd, scaling: ActuatorScaling, armed: bool, lockstep: bool) -> tuple:
+    controls = [*_fractions(cmd, scaling, armed), *_ZERO_CONTROLS]
+    return (int(t_usec), controls, MODE_CUSTOM | (MODE_ARMED if armed else 0), FLAG_LOCKSTEP if lockstep else 0)
 
 
 def decode_actuator_controls(msg, scaling: ActuatorScaling) -> ActuatorCommand:

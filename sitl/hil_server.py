@@ -254,7 +254,7 @@ class HilServer:
                  self.core.rate_hz, self.core.substeps, self.speed_factor)
         try:
             while not self._stopping:
-                rx = wire.new_mavlink(0, 0)  # a fresh parser per connection
+                rx = wire.new_mavlink(0, 0, fast=True)  # a fresh parser per connection
                 first = self._link.wait_peer(self._should_stop, rx)
                 if first is None:
                     break
@@ -343,17 +343,13 @@ class HilServer:
         core = self.core
         samples, truth = core.sensor_step()
         t_us = core.time_usec
-        msgs = []
         iv = self._truth_interval
-        if iv == 0 or (iv > 0 and t_us >= self._truth_next):
-            msgs.append(wire.encode_ground_truth(truth, core.home))
-            if iv > 0:
-                self._truth_next += iv
-                if self._truth_next <= t_us:
-                    self._truth_next = t_us + iv
-        msgs.extend(wire.encode_step(samples))
-        tx = self._tx
-        self._bundle = b"".join([wire.pack(tx, m) for m in msgs])
+        send_truth = iv == 0 or (iv > 0 and t_us >= self._truth_next)
+        if send_truth and iv > 0:
+            self._truth_next += iv
+            if self._truth_next <= t_us:
+                self._truth_next = t_us + iv
+        self._bundle = wire.step_frames(self._tx, samples, truth if send_truth else None, core.home)
         self._bundle_usec = t_us
 
     # --- incoming messages --------------------------------------------------------------------

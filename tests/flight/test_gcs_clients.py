@@ -1,0 +1,149 @@
+"""Real clients against the running pair: QGroundControl's connect sequence replayed with
+pymavlink (version, protocol version, the full parameter download with the parameters QGC
+cannot do without, mission/fence/rally download, its takeoff and goto commands, mode change by
+SET_MODE), and MAVProxy driven through its console (arm, DO_SET_MODE, takeoff, land)."""
+import math
+import shutil
+import subprocess
+import time
+
+import pytest
+from pymavlink import mavutil
+
+import autopilot.mavlink.messages  # noqa: F401 - registers PROTOCOL_VERSION with the dialect
+from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT
+from autopilot.modes import Mode
+from coax_sim.launcher import Pair
+
+M = mavutil.mavlink
+NAN = math.nan
+QGC_REQUIRED = ("SYS_AUTOSTART", "BAT_CRIT_THR", "BAT_EMERGEN_THR", "BAT_LOW_THR", "BAT_N_CELLS", "BAT_V_CHARGED",
+                "BAT_V_EMPTY", "BAT_V_LOAD_DROP", "CAL_ACC0_ID", "CAL_GYRO0_ID", "CAL_MAG0_ID", "SENS_BOARD_ROT",
+                "MIS_TAKEOFF_ALT", "RTL_RETURN_ALT", "COM_DISARM_LAND", "COM_OF_LOSS_T")
+
+
+def recv(conn, kind, timeout=10.0, cond=lambda m: True):
+    """The next message of a type that meets cond, within timeout wall seconds (a backstop: the
+    pair runs at speed factor 10, so this is >= 100 sim s)."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        m = conn.recv_match(type=kind, blocking=True, timeout=0.5)
+        if m is not None and cond(m):
+            return m
+    raise AssertionError(f"no {kind} within {timeout} s")
+
+
+def command(conn, cmd, *p):
+    conn.mav.command_long_send(conn.target_system, 1, cmd, 0, *(list(p) + [NAN] * (7 - len(p))))
+    return recv(conn, "COMMAND_ACK", cond=lambda m: m.command == cmd)
+
+
+@pytest.fixture
+def pair(tmp_path):
+    with Pair(tmp_path / "sitl", instance=17, speed_factor=10.0, params_file=tmp_path / "params.json") as p:
+        yield p
+
+
+def test_qgroundcontrol_connect_sequence_and_guided_actions(pair):
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + 17}", source_system=255,
+                                      source_component=190)
+    conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)  # QGC speaks first on a manual link
+    hb = recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1)
+    conn.target_system = hb.get_srcSystem()
+    assert (hb.type, hb.autopilot, hb.base_mode & 1) == (M.MAV_TYPE_COAXIAL, M.MAV_AUTOPILOT_PX4, 1)
+    # 1-2: AUTOPILOT_VERSION and PROTOCOL_VERSION by REQUEST_MESSAGE
+    assert command(conn, M.MAV_CMD_REQUEST_MESSAGE, 148).result == M.MAV_RESULT_ACCEPTED
+    ver = recv(conn, "AUTOPILOT_VERSION")
+    assert ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT and ver.flight_sw_version >> 8 >= 0x010401
+    assert command(conn, M.MAV_CMD_REQUEST_MESSAGE, 300).result == M.MAV_RESULT_ACCEPTED
+    assert recv(conn, "PROTOCOL_VERSION").max_version >= 200
+    # 4: component metadata: not offered (QGC falls back to its bundled PX4 metadata)
+    assert command(conn, M.MAV_CMD_REQUEST_MESSAGE, 397).result != M.MAV_RESULT_ACCEPTED
+    # 5: full parameter download
+    conn.mav.param_request_list_send(conn.target_system, 1)
+    first = recv(conn, "PARAM_VALUE")
+    assert first.param_id == "_HASH_CHECK"
+    values, count = {}, None
+    while count is None or len(values) < count:
+        m = recv(conn, "PARAM_VALUE")
+        values[m.param_id], count = m, m.param_count
+    assert sorted(v.param_index for v in values.values()) == list(range(count))
+    for name in QGC_REQUIRED:
+        assert name in values, name
+    assert values["SYS_AUTOSTART"].param_type == M.MAV_PARAM_TYPE_INT32
+    # 6-8: mission, fence, rally download (empty), each ended with the GCS's ACK
+    for mission_type in (0, 1, 2):
+        conn.mav.mission_request_list_send(conn.target_system, 1, mission_type)
+        mc = recv(conn, "MISSION_COUNT", cond=lambda m, k=mission_type: m.mission_type == k)
+        assert mc.count == 0
+        conn.mav.mission_ack_send(conn.target_system, 1, 0, mission_type)
+    # guided takeoff as QGC does it: NAV_TAKEOFF p7 = AMSL while disarmed, arm after ACCEPTED
+    home = recv(conn, "HOME_POSITION", timeout=30)
+    gpi = recv(conn, "GLOBAL_POSITION_INT")
+    assert recv(conn, "SYS_STATUS", timeout=60,
+                cond=lambda m: m.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK)
+    target_amsl = gpi.alt / 1000 + 2.5
+    assert command(conn, M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, NAN, NAN, NAN, target_amsl).result == 0
+    assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
+    recv(conn, "HEARTBEAT", timeout=60, cond=lambda m: m.get_srcComponent() == 1
+         and Mode.from_custom_mode(m.custom_mode) is Mode.HOLD and m.base_mode & 128)
+    alt = recv(conn, "GLOBAL_POSITION_INT").alt / 1000
+    assert alt == pytest.approx(target_amsl, abs=0.4)
+    # goto: COMMAND_INT DO_REPOSITION, frame GLOBAL, p1 -1, p2 1, p4 NaN, z current AMSL, 2 m north
+    lat2 = home.latitude + round(2.0 / 111_320 * 1e7)
+    conn.mav.command_int_send(conn.target_system, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0,
+                              -1, 1, 0, NAN, lat2, home.longitude, alt)
+    assert recv(conn, "COMMAND_ACK", cond=lambda m: m.command == M.MAV_CMD_DO_REPOSITION).result == 0
+    recv(conn, "LOCAL_POSITION_NED", timeout=60, cond=lambda m: abs(m.x - 2.0) < 0.3 and abs(m.vx) < 0.1)
+    # Land by SET_MODE (what QGC sends for a PX4 vehicle), then it disarms by itself
+    conn.mav.set_mode_send(conn.target_system, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Mode.LAND.custom_mode)
+    recv(conn, "HEARTBEAT", timeout=90, cond=lambda m: m.get_srcComponent() == 1 and not m.base_mode & 128)
+    assert recv(conn, "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND
+
+
+@pytest.mark.skipif(shutil.which("mavproxy.py") is None, reason="MAVProxy is installed by make setup")
+def test_mavproxy_arms_changes_mode_takes_off_and_lands(pair):
+    """MAVProxy's console through a pipe (its --cmd runs before the vehicle is known)."""
+    proc = subprocess.Popen(["mavproxy.py", f"--master=udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + 17}", "--nowait",
+                             "--target-system=18", "--source-system=254"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+    lines: list[str] = []
+
+    def wait_for(text, timeout=60.0):
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"MAVProxy never printed {text!r}:\n" + "".join(lines[-40:]))
+
+    def say(cmd):
+        proc.stdin.write(cmd + "\n")
+        proc.stdin.flush()
+
+    try:
+        wait_for("Detected vehicle 18:1")
+        wait_for("Received")  # the parameter download ("Received N parameters")
+        say("long DO_SET_MODE 1 4 3")  # Hold (MAVProxy's "mode LOITER" is broken for PX4)
+        wait_for("DO_SET_MODE: ACCEPTED")
+        time.sleep(3.0)  # ~30 sim s: the EKF is healthy
+        say("arm throttle")
+        wait_for("ARMED")
+        say("takeoff 2")  # p7 = 2, read as "below home + 1 m": MIS_TAKEOFF_ALT
+        wait_for("NAV_TAKEOFF: ACCEPTED")
+        time.sleep(2.0)  # ~20 sim s: climbed
+        say("long DO_SET_MODE 1 4 6")  # Land
+        wait_for("DO_SET_MODE: ACCEPTED")
+        wait_for("DISARMED", timeout=90)
+    finally:
+        proc.stdin.close()
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    text = "".join(lines)
+    assert "ARMED" in text and "DISARMED" in text

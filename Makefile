@@ -15,9 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/coax-sim fly helix --out runs/demo-helix --plot
-	$(BIN)/coax-sim fly square --out runs/demo-square --plot
-	$(BIN)/coax-sim fly square --estimator ekf --out runs/demo-square-ekf --plot
+	$(BIN)/coax-sim fly square --mode split --via mavsdk --plot --out runs/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest tests

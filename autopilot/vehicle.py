@@ -401,7 +401,7 @@ class Vehicle:
                 if tracker is None:
                     tracker = SetpointTracker(self._ref(), self._t, nav.dt or 0.004)
                     nav.replace(self._t, tracker)
-                tracker.set_target(sp.pos, sp.vel, sp.acc, sp.yaw, *self._speeds())
+                tracker.set_target(sp.pos, sp.vel, sp.acc, sp.yaw, self._p("MPC_XY_VEL_MAX"), *self._speeds()[1:])
             yield
 
     def _mission_job(self) -> Iterator[None]:

@@ -77,13 +77,17 @@ def _fly(args: argparse.Namespace) -> int:
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
     if args.via == "mavsdk":
         from .via_mavsdk import fly_via_mavsdk
-        m = fly_via_mavsdk(args.scenario, out_dir=out, params=params, instance=args.instance,
+        m, _ = fly_via_mavsdk(args.scenario, out_dir=out, params=params, instance=args.instance,
                            speed_factor=10.0 if args.speed_factor is None else args.speed_factor, seed=args.seed,
                            airframe=args.airframe, estimator=args.estimator)
         print(f"done: script exit {m['script_exit_code']}; sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.1f} s "
               f"(rtf {m['rtf']:.1f}x); path error rms {m['path_rms_m'] * 1e3:.1f} mm, max {m['path_max_m'] * 1e3:.1f} mm; "
               f"landed {m['landed']}, disarmed {m['disarmed']}")
-        print(f"wrote {out / 'metrics.json'}")
+        print(f"wrote {out / 'metrics.json'} and {out / 'flight.ulg'} (and the processes' logs)")
+        if args.plot:
+            from .plot_log import plot_log
+            for path in plot_log(out / "flight.ulg", out):
+                print(f"wrote {path}")
         return 0 if m["script_exit_code"] == 0 and m["landed"] and m["disarmed"] else 1
     if args.mode == "split":
         flags = (["--no-feedforward"] if args.no_feedforward else []) + (["--no-integral"] if args.no_integral else [])

@@ -20,10 +20,15 @@ import numpy as np
 from autopilot.scenarios import ScenarioParams
 from coax_model.airframe import load_airframe
 
+from autopilot.logger.flight_ulog import write_flight
+
 from .launcher import Pair
+from .runner import FlightData, estimation_metrics, metrics
+from .split import merge_logs
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
            "offboard_helix": "offboard_helix"}
+SETTLE_S = 5.0  # the tracking window starts this long after the takeoff, s
 HOLD_RADIUS_M = 0.2  # "held" = within this of the hover point
 SCRIPT_WALL_S = 900.0  # backstop on a script's process (its own deadlines are in sim time)
 
@@ -121,11 +126,32 @@ def check_flight(truth_path: Path, scenario: str, argv: list[str], rest_height: 
                      disarmed=bool(np.all(applied[-1, 2:] < 1.0)))
 
 
+def _run_script(cmd: list[str], log_path: Path, say) -> int:
+    """Run a gcs_script; its output goes to log_path, its progress lines also to ``say``."""
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        t_end = time.monotonic() + SCRIPT_WALL_S
+        try:
+            for line in proc.stdout:
+                log.write(line)
+                if not ("|Debug]" in line or "|Info ]" in line or "|Warn ]" in line):
+                    say("  " + line.rstrip())
+                if time.monotonic() > t_end:
+                    proc.kill()
+            return proc.wait(10)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
 def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = ScenarioParams(), instance: int = 0,
                    speed_factor: float = 10.0, seed: int = 0, airframe: str | None = None,
-                   estimator: str = "ekf", say=print) -> dict:
+                   estimator: str = "ekf", say=print) -> tuple[dict, FlightData]:
     """Start the pair, run the scenario's gcs_script against it, stop the pair, judge the flight
-    from ground truth; writes and returns DIR/metrics.json's content."""
+    from ground truth against the script's path, and merge the two processes' logs (tracking
+    window: from SETTLE_S after the takeoff until the landing starts). Writes DIR/metrics.json
+    and DIR/flight.ulg; returns the metrics and the merged flight."""
     if scenario not in SCRIPTS:
         raise ValueError(f"no gcs_script for {scenario!r}; choose from {', '.join(SCRIPTS)}")
     argv = script_argv(scenario.replace("offboard_", ""), params)
@@ -134,18 +160,24 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
               estimator=estimator, params_file=out_dir / "params.json") as pair:
         cmd = [sys.executable, "-m", f"gcs_scripts.{SCRIPTS[scenario]}", "--url", pair.mavsdk_url, *argv]
         say(f"flying {scenario} through MAVSDK: {' '.join(cmd[2:])}")
-        with open(out_dir / "gcs_script.log", "w") as log:
-            try:
-                code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, timeout=SCRIPT_WALL_S).returncode
-            except subprocess.TimeoutExpired:
-                code = -1
+        code = _run_script(cmd, out_dir / "gcs_script.log", say)
     wall = time.perf_counter() - wall0
-    check = check_flight(out_dir / "sim_truth.npz", scenario, argv, load_airframe(airframe).rest_height)
-    with np.load(out_dir / "sim_truth.npz") as f:
-        sim_s = float(f["t"][-1]) if len(f["t"]) else 0.0
+    af = load_airframe(airframe)
+    check = check_flight(out_dir / "sim_truth.npz", scenario, argv, af.rest_height)
+    with np.load(out_dir / "autopilot.npz") as ap:
+        flying = ap["t"][ap["phase"] == "flying"]
+    tracking = (float(flying[0]) + SETTLE_S, float(flying[-1])) if len(flying) else (0.0, 0.0)
+    data = merge_logs(out_dir, tracking)
     out = {"scenario": scenario, "mode": "split", "via": "mavsdk", "seed": seed, "estimator": estimator,
-           "script_exit_code": code, "sim_time_s": sim_s, "wall_time_s": wall, "rtf": sim_s / wall,
+           "script_exit_code": code, "sim_time_s": float(data.t[-1]) if len(data.t) else 0.0, "wall_time_s": wall,
+           "rtf": (float(data.t[-1]) if len(data.t) else 0.0) / wall,
            "path_rms_m": check.rms_m, "path_max_m": check.max_m, "time_at_altitude_s": check.at_alt_s,
-           "takeoff_alt_err_m": check.alt_err_m, "held_s": check.held_s, "landed": check.landed, "disarmed": check.disarmed}
+           "takeoff_alt_err_m": check.alt_err_m, "held_s": check.held_s, "landed": check.landed,
+           "disarmed": check.disarmed}
+    if len(flying):
+        out.update(metrics(data, af))
+        out.update(estimation_metrics(data))
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
-    return out
+    write_flight(data, out_dir / "flight.ulg", {}, {"scenario": scenario, "seed": seed, "estimator": estimator,
+                                                     "mode": "split via mavsdk"}, airframe=af)
+    return out, data

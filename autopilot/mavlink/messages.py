@@ -64,7 +64,12 @@ class MAVLink_protocol_version_message(mavlink.MAVLink_message):
             force_mavlink1=force_mavlink1)
 
 
-mavlink.mavlink_map.setdefault(300, MAVLink_protocol_version_message)
+def register(dialect) -> None:
+    """Teach a pymavlink dialect module's parser PROTOCOL_VERSION (ours is registered at import)."""
+    dialect.mavlink_map.setdefault(300, MAVLink_protocol_version_message)
+
+
+register(mavlink)
 
 
 def protocol_version() -> MAVLink_protocol_version_message:

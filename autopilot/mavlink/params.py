@@ -135,6 +135,7 @@ def _px4_defs() -> list[ParamDef]:
         _real("MIS_TAKEOFF_ALT", 2.0, 0.2, 20.0, "m", "takeoff height above home"),
         _real("RTL_RETURN_ALT", 3.0, 0.5, 30.0, "m", "return height above home"),
         _real("MPC_XY_CRUISE", 0.5, 0.05, 3.0, "m/s", "horizontal cruise speed in missions"),
+        _real("MPC_XY_VEL_MAX", 2.0, 0.1, 5.0, "m/s", "horizontal speed limit (offboard)"),
         _real("MPC_Z_VEL_MAX_UP", 0.5, 0.05, 2.0, "m/s", "maximum climb speed"),
         _real("MPC_Z_VEL_MAX_DN", 0.4, 0.05, 2.0, "m/s", "maximum descent speed"),
         _real("MPC_LAND_SPEED", cmd.land_speed, 0.05, 1.0, "m/s", "descent speed of a landing"),

@@ -10,8 +10,9 @@ import time
 import pytest
 from pymavlink import mavutil
 
-import autopilot.mavlink.messages  # noqa: F401 - registers PROTOCOL_VERSION with the dialect
-from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT
+import sys
+
+from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT, register
 from autopilot.modes import Mode
 from coax_sim.launcher import Pair
 
@@ -50,6 +51,8 @@ def test_qgroundcontrol_connect_sequence_and_guided_actions(pair):
     conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)  # QGC speaks first on a manual link
     hb = recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1)
     conn.target_system = hb.get_srcSystem()
+    # QGC knows PROTOCOL_VERSION; pymavlink 2.4.50 does not (register after mavutil switched to MAVLink 2)
+    register(sys.modules[type(conn.mav).__module__])
     assert (hb.type, hb.autopilot, hb.base_mode & 1) == (M.MAV_TYPE_COAXIAL, M.MAV_AUTOPILOT_PX4, 1)
     # 1-2: AUTOPILOT_VERSION and PROTOCOL_VERSION by REQUEST_MESSAGE
     assert command(conn, M.MAV_CMD_REQUEST_MESSAGE, 148).result == M.MAV_RESULT_ACCEPTED

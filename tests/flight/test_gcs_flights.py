@@ -14,7 +14,7 @@ SPEED_FACTOR = 10.0
 
 def fly(name, tmp_path, instance, params=ScenarioParams()):
     out = tmp_path / f"{name}-{instance}"
-    m = fly_via_mavsdk(name, out_dir=out, params=params, instance=instance, speed_factor=SPEED_FACTOR,
+    m, _ = fly_via_mavsdk(name, out_dir=out, params=params, instance=instance, speed_factor=SPEED_FACTOR,
                        say=lambda *a: None)
     log = (out / "gcs_script.log").read_text()
     assert m["script_exit_code"] == 0, log[-3000:]
@@ -38,8 +38,11 @@ def test_square_mission_stays_in_its_corridor(tmp_path):
     assert m["path_max_m"] < 0.5
 
 
-@pytest.mark.parametrize("name", ["helix", "offboard_helix"])
-def test_helix_tracks_its_path(tmp_path, name):
+# Offboard: the script's setpoints reach the vehicle late by the client's wall-clock latency
+# (telemetry in, setpoint out: ~10-20 ms) times the speed factor, i.e. 0.1-0.2 s of sim time,
+# which at 0.64 m/s is 6-13 cm behind the path; the mission helix has no such lag.
+@pytest.mark.parametrize("name, rms_m", [("helix", 0.1), ("offboard_helix", 0.2)])
+def test_helix_tracks_its_path(tmp_path, name, rms_m):
     m = fly(name, tmp_path, 14 if name == "helix" else 15)
     assert m["time_at_altitude_s"] > 40.0
-    assert m["path_rms_m"] < 0.1
+    assert m["path_rms_m"] < rms_m

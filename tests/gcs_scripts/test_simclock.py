@@ -99,16 +99,20 @@ def test_next_tick_is_strictly_later_and_skips_missed_ticks():
 
 def test_offboard_setpoint_is_ned_with_the_path_velocity_and_holds_the_end():
     h = Helix(radius=2.0, turns=0.25, climb=1.0, start=Waypoint(0.0, 0.0, 2.0))
-    sp, vel = setpoint(h, 0.0, 10.0, 45.0)
+    sp, vel, acc = setpoint(h, 0.0, 10.0, 45.0)
     assert (sp.north_m, sp.east_m, sp.down_m, sp.yaw_deg) == pytest.approx((0.0, 0.0, -2.0, 45.0))
     # at the start the circle heads north (counter-clockwise about a centre to the west), climbing
     speed = h.length / 10.0
     assert math.hypot(vel.north_m_s, vel.east_m_s, vel.down_m_s) == pytest.approx(speed, rel=1e-3)
     assert vel.north_m_s > 0 and abs(vel.east_m_s) < 1e-3 * speed and vel.down_m_s == pytest.approx(-0.1, rel=1e-3)
     for elapsed in (10.0, 13.0):
-        sp, vel = setpoint(h, elapsed, 10.0, 45.0)
+        sp, vel, acc = setpoint(h, elapsed, 10.0, 45.0)
         assert (sp.north_m, sp.east_m, sp.down_m) == pytest.approx((2.0, -2.0, -3.0))
         assert (vel.north_m_s, vel.east_m_s, vel.down_m_s) == (0.0, 0.0, 0.0)
+    _, _, acc = setpoint(h, 5.0, 10.0, 45.0)  # mid-way: centripetal, towards the centre, v^2 / r
+    v_h = 2 * math.pi * 2.0 * 0.25 / 10.0
+    assert math.hypot(acc.north_m_s2, acc.east_m_s2) == pytest.approx(v_h**2 / 2.0, rel=1e-3)
+    assert acc.down_m_s2 == pytest.approx(0.0, abs=1e-6)
 
 
 def test_health_problems_name_the_missing_checks():

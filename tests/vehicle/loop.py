@@ -13,7 +13,7 @@ from coax_model.frames import enu_to_ned, ned_to_geodetic
 from sitl.core import SimulatorCore
 
 AF = load_airframe()
-PARAMS = {"MIS_TAKEOFF_ALT": 2.0, "RTL_RETURN_ALT": 3.0, "MPC_XY_CRUISE": 1.0, "MPC_Z_VEL_MAX_UP": 1.0,
+PARAMS = {"MIS_TAKEOFF_ALT": 2.0, "RTL_RETURN_ALT": 3.0, "MPC_XY_CRUISE": 1.0, "MPC_XY_VEL_MAX": 2.0, "MPC_Z_VEL_MAX_UP": 1.0,
           "MPC_Z_VEL_MAX_DN": 0.7, "MPC_LAND_SPEED": 0.5, "NAV_ACC_RAD": 0.3, "COM_DISARM_LAND": 2.0,
           "COM_DISARM_PRFLT": 10.0, "COM_OF_LOSS_T": 1.0}
 

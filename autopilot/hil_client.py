@@ -34,6 +34,7 @@ from .flight_stack import FlightStack
 from .scenarios import ScenarioDriver
 from .state_estimate import TruthStateSource
 
+PROGRESS_S = 10.0  # sim seconds between progress lines
 SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
 
 
@@ -93,6 +94,20 @@ class HilClient:
         self.stopping = False
         self.last_usec = -1  # time_usec of the last step handled
         self.last_cmd = np.zeros(4)
+        self._next_progress = 0.0
+        self._wall0: tuple[float, float] | None = None  # (sim s, wall s) at the first step
+
+    def _progress(self, t: float) -> None:
+        """A line every PROGRESS_S of sim time: sim time, real-time factor, position, phase."""
+        now = time.perf_counter()
+        if self._wall0 is None:
+            self._wall0 = (t, now)
+        t0, w0 = self._wall0
+        rtf = (t - t0) / (now - w0) if now > w0 else 0.0
+        x, y, z = self.stack.q[:3]
+        self.say(f"autopilot: t = {t:7.1f} s, rtf {rtf:5.1f}x, position ({x:+.2f}, {y:+.2f}, {z:+.2f}) m, "
+                 f"{self.stack.phase.value}")
+        self._next_progress = t + PROGRESS_S
 
     def _connect(self, deadline_s: float) -> bool:
         t_end = time.monotonic() + deadline_s
@@ -186,3 +201,5 @@ class HilClient:
         if self.log is not None:
             self.log.record(t, self.stack, cmd, self.pilot.mode)
         self.steps += 1
+        if t >= self._next_progress:
+            self._progress(t)

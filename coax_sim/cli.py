@@ -29,7 +29,8 @@ def _add_fly(sub) -> None:
     p.add_argument("--sensor-preset", choices=tuple(PRESETS), default="paper",
                    help="sensor noise (paper: white GPS noise; px4-gazebo: plus correlated GPS error)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", metavar="DIR", default=None, help="output folder (default runs/SCENARIO)")
+    p.add_argument("--out", "--log-dir", dest="out", metavar="DIR", default=None,
+                   help="the run's folder: metrics, logs, figures (default runs/SCENARIO)")
     p.add_argument("--airframe", metavar="F", help="the simulated vehicle (default: the paper's)")
     p.add_argument("--autopilot-airframe", metavar="F", help="the autopilot's model (default: --airframe)")
     p.add_argument("--plant-mass-scale", type=float, default=1.0,
@@ -95,7 +96,8 @@ def _fly(args: argparse.Namespace) -> int:
         result = fly_split(args.scenario, out_dir=out, params=params, airframe_path=args.airframe,
                            autopilot_airframe_path=args.autopilot_airframe, estimator=args.estimator,
                            sensor_preset=args.sensor_preset, seed=args.seed, instance=args.instance,
-                           speed_factor=args.speed_factor or 0.0, extra_autopilot_args=tuple(flags), cpu=args.cpu)
+                           speed_factor=args.speed_factor or 0.0, extra_autopilot_args=tuple(flags), cpu=args.cpu,
+                           progress=print)
     else:
         result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
                      controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,

@@ -42,7 +42,7 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
               airframe_path: str | None = None, autopilot_airframe_path: str | None = None,
               estimator: str = "ekf", sensor_preset: str = "paper", seed: int = 0, instance: int = 0,
               speed_factor: float = 0.0, extra_autopilot_args: tuple[str, ...] = (),
-              cpu: int | None = None, timeout_s: float = 600.0) -> FlightResult:
+              cpu: int | None = None, timeout_s: float = 600.0, progress=None) -> FlightResult:
     """Run both processes for one scenario; returns the merged flight and its metrics."""
     out_dir.mkdir(parents=True, exist_ok=True)
     py = sys.executable
@@ -71,8 +71,17 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
                 raise TimeoutError("coax-sitl did not start")
             time.sleep(0.02)
         pre = ["taskset", "-c", str(cpu)] if cpu is not None else []
-        ap = subprocess.Popen(pre + ap_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        ap_out, _ = ap.communicate(timeout=timeout_s)
+        ap = subprocess.Popen(pre + ap_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              bufsize=1)
+        lines, t_end = [], time.monotonic() + timeout_s
+        for line in ap.stdout:  # progress lines to the console as they come
+            lines.append(line)
+            if line.startswith("autopilot: t =") and progress is not None:
+                progress(line.rstrip())
+            if time.monotonic() > t_end:
+                raise TimeoutError(f"coax-autopilot did not finish within {timeout_s:g} s")
+        ap.wait()
+        ap_out = "".join(lines)
         if ap.returncode != 0:
             raise RuntimeError(f"coax-autopilot failed (code {ap.returncode}):\n{ap_out}")
     finally:

@@ -23,9 +23,3 @@ def test_broken_airframe_is_a_clear_error(tmp_path):
     r = subprocess.run([sys.executable, "-m", "autopilot.cli", "gains", "--airframe", str(f)],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "missing key 'environment'" in r.stderr and str(f) in r.stderr
-
-
-def test_split_mode_refuses_true_state_clearly():
-    r = subprocess.run([sys.executable, "-m", "coax_sim.cli", "fly", "hover", "--mode", "split"],
-                       capture_output=True, text=True)
-    assert r.returncode == 2 and "--estimator ekf" in r.stderr

@@ -3,14 +3,14 @@ pymavlink (version, protocol version, the full parameter download with the param
 cannot do without, mission/fence/rally download, its takeoff and goto commands, mode change by
 SET_MODE), and MAVProxy driven through its console (arm, DO_SET_MODE, takeoff, land)."""
 import math
+import os
 import shutil
 import subprocess
+import sys
 import time
 
 import pytest
 from pymavlink import mavutil
-
-import sys
 
 from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT, register
 from autopilot.modes import Mode
@@ -150,3 +150,33 @@ def test_mavproxy_arms_changes_mode_takes_off_and_lands(pair):
             proc.kill()
     text = "".join(lines)
     assert "ARMED" in text and "DISARMED" in text
+
+
+def test_coax_sim_run_prints_the_addresses_and_ctrl_c_stops_both(tmp_path):
+    """`coax-sim run` as a user starts it: the vehicle answers on its API port, and SIGINT (Ctrl-C)
+    stops both processes and frees their ports."""
+    import signal
+    import socket
+
+    from autopilot.mavlink.messages import API_BASE_PORT
+    instance = 18
+    proc = subprocess.Popen([sys.executable, "-m", "coax_sim.cli", "run", "--instance", str(instance),
+                             "--speed-factor", "5", "--log-dir", str(tmp_path / "run")],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=dict(os.environ, COAX_SITL_DATA=str(tmp_path)))
+    try:
+        banner = [proc.stdout.readline() for _ in range(5)]
+        text = "".join(banner)
+        assert f"udpin://0.0.0.0:{API_BASE_PORT + instance}" in text and "QGroundControl" in text, text
+        conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{API_BASE_PORT + instance}")
+        hb = recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1)
+        assert hb.get_srcSystem() == instance + 1
+        conn.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "stopped" in out
+    for port in (4560 + instance, GCS_LOCAL_BASE_PORT + instance, 14580 + instance):  # all free again
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM if port != 4560 + instance else socket.SOCK_STREAM) as s:
+            s.bind(("127.0.0.1", port))
+    assert (tmp_path / "run" / "sim_truth.npz").exists() and (tmp_path / "run" / "autopilot.ulg").exists()

@@ -4,7 +4,8 @@ numba compiles on first call (or loads its cache); on a fresh machine that takes
 a simulator free-running until the first HIL_ACTUATOR_CONTROLS would run that far ahead of the
 flight stack. So the autopilot first flies a throwaway stack for a moment on synthetic samples
 of a vehicle at rest at home (level, heading north, the airframe's Earth field): alignment,
-EKF predict and every fusion, the hinge observer, arming, a takeoff leg and the controller.
+EKF predict and every fusion, the hinge observer, arming, a takeoff leg, the controller and
+the telemetry's frame conversions.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, Serv
 
 from .control.design import ControllerConfig
 from .flight_stack import FlightStack
+from .mavlink.telemetry import paper_to_ned
 
 WARMUP_S = 2.0  # sim seconds: past the EKF's alignment, then a few controller steps in flight
 
@@ -43,3 +45,4 @@ def warm_up(airframe: Airframe, controller: ControllerConfig = ControllerConfig(
         if not armed and stack.estimator.ready:
             armed = stack.arm(t)[0] and stack.takeoff(t, 1.0)
         stack.step(t)
+    paper_to_ned(stack.q, stack.qd)  # the telemetry's conversions (compiled kinematics)

@@ -107,14 +107,17 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
 
 
 def merge_logs(out_dir: Path, tracking: tuple[float, float]) -> FlightData:
-    """One FlightData from the simulator's truth log and the autopilot's log (rows by time)."""
+    """One FlightData from the simulator's truth log and the autopilot's log, rows matched by
+    time stamp: the steps both logged (the simulator also logs the steps it free-ran before the
+    autopilot's first reply, or held while it was gone). Raises if they share none."""
     with np.load(out_dir / "sim_truth.npz") as sim, np.load(out_dir / "autopilot.npz") as ap:
-        n = min(len(sim["t"]), len(ap["t"]))
-        if not np.array_equal(np.round(sim["t"][:n] * 1e6), np.round(ap["t"][:n] * 1e6)):
-            raise ValueError("the two logs' time stamps disagree")
+        us_sim, us_ap = np.round(sim["t"] * 1e6).astype(np.int64), np.round(ap["t"] * 1e6).astype(np.int64)
+        _, i, j = np.intersect1d(us_sim, us_ap, assume_unique=True, return_indices=True)
+        if len(i) == 0:
+            raise ValueError("the two logs share no time stamp")
         empty = {"imu": np.zeros((0, 7)), "gps": np.zeros((0, 7)), "baro": np.zeros((0, 2))}
         raw = {k: ap[k] if k in ap.files else v for k, v in empty.items()}
-        return FlightData(t=ap["t"][:n], truth=sim["state"][:n], estimate=ap["estimate"][:n],
-                          reference=ap["reference"][:n], reference_yaw=ap["reference_yaw"][:n],
-                          q_ref=ap["q_ref"][:n], command=ap["command"][:n], applied=sim["applied"][:n],
-                          phase=ap["phase"][:n], tracking=tracking, **raw)
+        return FlightData(t=ap["t"][j], truth=sim["state"][i], estimate=ap["estimate"][j],
+                          reference=ap["reference"][j], reference_yaw=ap["reference_yaw"][j],
+                          q_ref=ap["q_ref"][j], command=ap["command"][j], applied=sim["applied"][i],
+                          phase=ap["phase"][j], tracking=tracking, **raw)

@@ -14,8 +14,8 @@ arrived; until the first one on a connection it free-runs with zero commands (di
 at ``speed_factor`` x wall time (1 x when speed_factor is 0). In lockstep, ``speed_factor`` S > 0
 paces sim time to S x wall time, and 0 runs as fast as the replies come.
 
-Autopilot gone (socket closed, or ``reply_timeout`` s of wall time without the reply in
-lockstep): the vehicle is held (no physics step), it is logged, and the next autopilot that
+Autopilot gone (socket closed, or ``reply_timeout`` s of wall time without any reply in
+lockstep; replies to earlier steps, e.g. an autopilot catching up on a free-run backlog, count): the vehicle is held (no physics step), it is logged, and the next autopilot that
 connects continues the same flight from the unanswered step (the same bytes are resent).
 ``stop()`` (signal handlers call it) ends ``serve()`` within about 0.1 s and closes every socket.
 """
@@ -318,12 +318,15 @@ class HilServer:
                         continue
                     break  # free-run: advance with the current (zero, disarmed) command
                 data = link.recv(remaining if remaining < POLL_S else POLL_S)
+                now = time.monotonic()
                 if data is not None:
+                    before = self._reply_usec
                     for m in parse(data) or ():
                         handle(m)
+                    if lockstep and self._reply_usec > before:  # replies to earlier steps (a free-run
+                        deadline = now + reply_timeout  # backlog being caught up): the autopilot is there
                 if self._stopping:
                     return
-                now = time.monotonic()
             if self._reply_usec >= t_us:
                 stats["lockstep_steps"] += 1
             else:

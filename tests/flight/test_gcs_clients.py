@@ -104,10 +104,14 @@ def test_qgroundcontrol_connect_sequence_and_guided_actions(pair):
     assert recv(conn, "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND
 
 
-@pytest.mark.skipif(shutil.which("mavproxy.py") is None, reason="MAVProxy is installed by make setup")
+# MAVProxy is installed by `make setup` next to this interpreter (the venv's bin, maybe not on PATH)
+MAVPROXY = shutil.which("mavproxy.py", path=os.path.dirname(sys.executable)) or shutil.which("mavproxy.py")
+
+
+@pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is installed by make setup")
 def test_mavproxy_arms_changes_mode_takes_off_and_lands(pair):
     """MAVProxy's console through a pipe (its --cmd runs before the vehicle is known)."""
-    proc = subprocess.Popen(["mavproxy.py", f"--master=udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + 17}", "--nowait",
+    proc = subprocess.Popen([MAVPROXY, f"--master=udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + 17}", "--nowait",
                              "--target-system=18", "--source-system=254"], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
     lines: list[str] = []

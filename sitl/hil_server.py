@@ -307,9 +307,10 @@ class HilServer:
             lockstep = self._got_actuator
             now = time.monotonic()
             deadline = now + reply_timeout if lockstep else wall0 + (core.t + period - sim0) / free_pace
+            polled = False  # read the socket at least once per step, also when the free-run is behind its pace
             while self._reply_usec < t_us:
                 remaining = deadline - now
-                if remaining <= 0.0:
+                if remaining <= 0.0 and polled:
                     if self._got_actuator:
                         if lockstep:
                             raise _Gone(f"no HIL_ACTUATOR_CONTROLS for {reply_timeout:g} s")
@@ -317,7 +318,8 @@ class HilServer:
                         deadline = now + reply_timeout
                         continue
                     break  # free-run: advance with the current (zero, disarmed) command
-                data = link.recv(remaining if remaining < POLL_S else POLL_S)
+                data = link.recv(min(max(remaining, 0.0), POLL_S))
+                polled = True
                 now = time.monotonic()
                 if data is not None:
                     before = self._reply_usec

@@ -144,7 +144,8 @@ def _run(args: argparse.Namespace) -> int:
 
     out = Path(args.log_dir or f"runs/sitl-{args.instance}")
     stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    for sig in (signal.SIGINT, signal.SIGTERM):  # explicit: a shell may start us with SIGINT ignored
+        signal.signal(sig, lambda *_: stop.append(1))
     with Pair(out, instance=args.instance, speed_factor=args.speed_factor, seed=args.seed, airframe=args.airframe,
               autopilot_airframe=args.autopilot_airframe, sensor_preset=args.sensor_preset,
               gcs_host=args.gcs_host) as pair:
@@ -153,11 +154,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  MAVSDK:         {pair.mavsdk_url}")
         print(f"  MAVProxy:       mavproxy.py --master={pair.mavproxy_master}")
         print("Ctrl-C stops both processes.", flush=True)
-        try:
-            while pair.alive() and not stop:
-                time.sleep(0.2)
-        except KeyboardInterrupt:
-            pass
+        while pair.alive() and not stop:
+            time.sleep(0.2)
         failed = not pair.alive()
     print("stopped" + (" (a process had exited: see the logs)" if failed else ""))
     return 1 if failed else 0

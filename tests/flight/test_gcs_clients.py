@@ -180,7 +180,12 @@ def test_coax_sim_run_prints_the_addresses_and_ctrl_c_stops_both(tmp_path):
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 0 and "stopped" in out
-    for port in (4560 + instance, GCS_LOCAL_BASE_PORT + instance, 14580 + instance):  # all free again
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM if port != 4560 + instance else socket.SOCK_STREAM) as s:
+    for port, kind in ((4560 + instance, socket.SOCK_STREAM), (GCS_LOCAL_BASE_PORT + instance, socket.SOCK_DGRAM),
+                       (14580 + instance, socket.SOCK_DGRAM)):  # all free again (TCP: as a restarted sim binds)
+        with socket.socket(socket.AF_INET, kind) as s:
+            if kind == socket.SOCK_STREAM:
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # TIME_WAIT of the closed link is fine
             s.bind(("127.0.0.1", port))
+            if kind == socket.SOCK_STREAM:
+                s.listen()
     assert (tmp_path / "run" / "sim_truth.npz").exists() and (tmp_path / "run" / "autopilot.ulg").exists()

@@ -178,7 +178,11 @@ def test_coax_sim_run_prints_the_addresses_and_ctrl_c_stops_both(tmp_path):
         conn.close()
     finally:
         proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
+        try:
+            out, _ = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()  # its own children are its to stop; a kill here leaves them, so fail loudly
+            raise
     assert proc.returncode == 0 and "stopped" in out
     for port, kind in ((4560 + instance, socket.SOCK_STREAM), (GCS_LOCAL_BASE_PORT + instance, socket.SOCK_DGRAM),
                        (14580 + instance, socket.SOCK_DGRAM)):  # all free again (TCP: as a restarted sim binds)

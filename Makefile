@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/coax-sim fly square --mode split --via mavsdk --plot --out runs/demo
+	$(BIN)/coax-sim fly square --mode split --via mavsdk --estimator ekf --plot --out runs/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest tests

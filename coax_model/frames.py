@@ -12,6 +12,8 @@ Quaternions are [w, x, y, z] (MAVLink order), rotating body vectors into the loc
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,3 +141,64 @@ def ned_to_geodetic(ned: np.ndarray, home: Home) -> tuple[float, float, float]:
 def geodetic_to_ned(lat_deg: float, lon_deg: float, alt_m: float, home: Home) -> np.ndarray:
     """NED position (m) about home of a geodetic point (WGS84, pymap3d)."""
     return np.array(pymap3d.geodetic2ned(lat_deg, lon_deg, alt_m, home.lat_deg, home.lon_deg, home.alt_m))
+
+
+class GeodeticMap:
+    """NED (m, about home) -> WGS84 (lat, lon deg, height m): the same map as
+    ned_to_geodetic (pymap3d), in closed form with scalar math (Heikkinen), ~25x faster;
+    agrees to < 1e-9 deg and < 1e-6 m within tens of km (tests/protocol/test_wire.py).
+    For per-step use (ground truth, telemetry); ``geodetic_map(home)`` caches one per home."""
+
+    A = 6378137.0
+    F = 1 / 298.257223563
+
+    def __init__(self, home: Home):
+        a, f = self.A, self.F
+        self.b = a * (1 - f)
+        self.e2 = f * (2 - f)
+        self.ep2 = (a * a - self.b * self.b) / (self.b * self.b)
+        lat, lon = math.radians(home.lat_deg), math.radians(home.lon_deg)
+        sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+        n = a / math.sqrt(1 - self.e2 * sl * sl)
+        self.x0 = (n + home.alt_m) * cl * co
+        self.y0 = (n + home.alt_m) * cl * so
+        self.z0 = (n * (1 - self.e2) + home.alt_m) * sl
+        self.sl, self.cl, self.so, self.co = sl, cl, so, co
+
+    def __call__(self, n: float, e: float, d: float) -> tuple[float, float, float]:
+        sl, cl, so, co = self.sl, self.cl, self.so, self.co
+        u = -d
+        x = self.x0 - so * e - sl * co * n + cl * co * u
+        y = self.y0 + co * e - sl * so * n + cl * so * u
+        z = self.z0 + cl * n + sl * u
+        a, b, e2 = self.A, self.b, self.e2
+        p2 = x * x + y * y
+        p = math.sqrt(p2)
+        z2 = z * z
+        F = 54.0 * b * b * z2
+        G = p2 + (1 - e2) * z2 - e2 * (a * a - b * b)
+        c = e2 * e2 * F * p2 / (G * G * G)
+        s = (1 + c + math.sqrt(c * c + 2 * c)) ** (1.0 / 3.0)
+        k = s + 1 + 1 / s
+        P = F / (3 * k * k * G * G)
+        Q = math.sqrt(1 + 2 * e2 * e2 * P)
+        r0 = -P * e2 * p / (1 + Q) + math.sqrt(max(0.5 * a * a * (1 + 1 / Q) - P * (1 - e2) * z2 / (Q * (1 + Q))
+                                                   - 0.5 * P * p2, 0.0))
+        t = p - e2 * r0
+        U = math.sqrt(t * t + z2)
+        V = math.sqrt(t * t + (1 - e2) * z2)
+        zz = b * b * z / (a * V)
+        h = U * (1 - b * b / (a * V))
+        lat = math.atan2(z + self.ep2 * zz, p)
+        lon = math.atan2(y, x)
+        return math.degrees(lat), math.degrees(lon), h
+
+
+_GEODETIC_CACHE: dict[Home, GeodeticMap] = {}
+
+
+def geodetic_map(home: Home) -> GeodeticMap:
+    g = _GEODETIC_CACHE.get(home)
+    if g is None:
+        g = _GEODETIC_CACHE[home] = GeodeticMap(home)
+    return g

@@ -204,7 +204,8 @@ class MavlinkModule:
             for link in self.links:
                 due[link] = list(dict.fromkeys(due[link] + extra))
         if any(due.values()):
-            snap = self.snapshot(t)
+            est_due = any(M.MAVLINK_MSG_ID_ESTIMATOR_STATUS in ids for ids in due.values())
+            snap = self.snapshot(t, estimator=est_due)
             built: dict[int, object] = {}
             for link, ids in due.items():
                 for msg_id in ids:
@@ -217,11 +218,13 @@ class MavlinkModule:
         return self._param_peer.link if self._param_peer else GCS
 
     # --- state ------------------------------------------------------------------------------
-    def snapshot(self, t: float) -> telemetry.Snapshot:
+    def snapshot(self, t: float, estimator: bool = True) -> telemetry.Snapshot:
+        """The vehicle's state for telemetry at t; ``estimator=False`` skips the EKF's test ratios
+        and accuracies (only ESTIMATOR_STATUS reads them; building the estimate costs)."""
         v = self.vehicle
         stack = v.stack
         pos, vel, quat, euler, omega = telemetry.paper_to_ned(stack.q, stack.qd)
-        lat, lon, alt = frames.ned_to_geodetic(pos, v.origin)
+        lat, lon, alt = frames.geodetic_map(v.origin)(*pos)
         est = stack.estimator
         healthy = {"gyro": True, "accel": True, "mag": True, "baro": True, "gps": self.gps is not None or est is None}
         ratios, accuracy, flags = (0.0, 0.0, 0.0, 0.0), (0.0, 0.0), EKF_FLAGS_OK
@@ -229,13 +232,13 @@ class MavlinkModule:
             h = est.ekf.health
             healthy.update(mag=h.mag.health.value == "ok", baro=h.baro.health.value == "ok",
                            gps=h.gps.health.value == "ok")
-            if est.ekf.aligned:
+            if est.ekf.aligned and estimator:
                 e = est.ekf.estimate
                 inn = e.innovations
                 r = lambda k: float(inn[k].test_ratio) if k in inn else 0.0  # noqa: E731
                 ratios = (r("gps_vel"), r("gps_pos"), r("baro"), r("mag"))
                 accuracy = (float(math.sqrt(e.cov_diag[0] + e.cov_diag[1])), float(math.sqrt(e.cov_diag[2])))
-            else:
+            elif not est.ekf.aligned:
                 flags = 0
         self.battery.update(t, self.cmd[2:] if v.armed else np.zeros(2))
         mode: Mode = v.mode

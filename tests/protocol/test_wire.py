@@ -227,7 +227,7 @@ def test_ground_truth_level_facing_east():
 
 def test_fast_geodetic_matches_pymap3d():
     home = Home()
-    conv = wire._geodetic(home)
+    conv = frames.geodetic_map(home)
     rng = np.random.default_rng(0)
     for ned in rng.normal(size=(300, 3)) * [20000, 20000, 2000]:
         lat, lon, alt = frames.ned_to_geodetic(ned, home)

@@ -12,7 +12,8 @@ import dataclasses
 from autopilot.control.design import ControllerConfig, design
 from autopilot.flight_stack import FlightStack
 from autopilot.mavlink.link import MavlinkModule
-from autopilot.mavlink.params import CONTROLLER_PARAMS, ParamStore, controller_switches, weights_from
+from autopilot.mavlink.params import (CONTROLLER_PARAMS, EKF_SWITCH_PARAMS, ParamStore, controller_switches,
+                                      estimator_switches, weights_from)
 from autopilot.vehicle import Vehicle
 from coax_model import wire
 from coax_model.airframe import Airframe
@@ -27,7 +28,8 @@ def controller_config(params, base: ControllerConfig = ControllerConfig()) -> Co
 def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
                   base: ControllerConfig = ControllerConfig(), home: Home = Home()) -> tuple[Vehicle, MavlinkModule]:
     """The flight stack, the vehicle (modes, missions) and its MAVLink module. A change of an
-    LQR weight or switch redesigns the controller; one whose design fails is refused."""
+    LQR weight or switch redesigns the controller (one whose design fails is refused); the
+    COAX_EKF_* switches choose the EKF's aiding sensors."""
     stack = FlightStack(airframe, controller_config(params, base), estimator=estimator, home=home)
     vehicle = Vehicle(stack, params, home)
     module = MavlinkModule(vehicle, params, wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID))
@@ -41,9 +43,17 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
             return f"{name}: LQR design fails ({e.__class__.__name__})"
         return None
 
+    def fusion() -> None:
+        if stack.estimator is not None:
+            stack.estimator.set_fusion(**estimator_switches(params))
+
     def changed(name: str, _value) -> None:
         if name in CONTROLLER_PARAMS:
             stack.controller.redesign(airframe, controller_config(params, base))
+        elif name in EKF_SWITCH_PARAMS.values():
+            fusion()
+
+    fusion()
 
     params.add_validator(check)
     params.subscribe(changed)

@@ -16,10 +16,10 @@ from coax_model import frames
 from coax_model.airframe import Airframe
 from coax_model.dynamics import jit
 from coax_model.kinematics import euler_rate_matrix
-from coax_model.samples import ServoSample
+from coax_model.samples import BaroSample, GpsSample, MagSample, ServoSample
 
 from .control.design import discretize
-from .estimator import Ekf, EkfConfig
+from .estimator import Ekf, EkfConfig, SensorHealth
 
 HINGE_ACCEL_STD = 30.0  # rad/s^2: white angular acceleration the hinge observer allows
 
@@ -102,17 +102,27 @@ class EkfStateSource:
         self.ekf = Ekf(config or ekf_config(airframe), home)
         self.hinges = HingeObserver.for_airframe(airframe, A, B)
         self.torques = np.zeros(2)  # servo torques acting now (set by the flight stack), N m
+        self.fuse = {GpsSample: True, BaroSample: True, MagSample: True}  # aiding sensors switched on
+
+    def set_fusion(self, gps: bool, baro: bool, mag: bool) -> None:
+        """Which aiding sensors the EKF fuses (COAX_EKF_*); a switched-off one is ignored and
+        leaves the preflight check."""
+        self.fuse = {GpsSample: gps, BaroSample: baro, MagSample: mag}
 
     def handle(self, sample) -> None:
         if isinstance(sample, ServoSample):
             self.hinges.update(sample, self.torques)
-        else:
+        elif self.fuse.get(type(sample), True):
             self.ekf.handle(sample)
 
     @property
     def ready(self) -> bool:
         """Aligned and every fused sensor healthy (the preflight check)."""
-        return self.ekf.aligned and self.hinges.t is not None and self.ekf.health.ok
+        if not (self.ekf.aligned and self.hinges.t is not None):
+            return False
+        h = self.ekf.health
+        return all(status.health is SensorHealth.OK for on, status in
+                   ((self.fuse[GpsSample], h.gps), (self.fuse[BaroSample], h.baro), (self.fuse[MagSample], h.mag)) if on)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, qd) in the paper's frames (new arrays)."""

@@ -17,11 +17,12 @@ HOVER_W_PER_KG = 180.0  # electrical hover power per kg of vehicle (small coaxia
 
 @dataclass(frozen=True)
 class BatteryConfig:
-    cells: int = 4
+    """The pack (PX4's BAT_N_CELLS, BAT_CAPACITY, BAT_V_CHARGED, BAT_V_EMPTY, BAT_V_LOAD_DROP)."""
+    cells: int = 3
     capacity_mah: float = 5000.0
     v_charged: float = 4.05  # per cell, V
     v_empty: float = 3.5  # per cell, V
-    v_load_drop: float = 0.1  # per cell at hover current, V
+    v_load_drop: float = 0.3  # per cell at hover current, V
 
 
 class Battery:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from autopilot.battery import BatteryConfig
 from autopilot.control.design import ControllerConfig, design
 from autopilot.flight_stack import FlightStack
 from autopilot.mavlink.link import MavlinkModule
@@ -32,7 +33,10 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
     COAX_EKF_* switches choose the EKF's aiding sensors."""
     stack = FlightStack(airframe, controller_config(params, base), estimator=estimator, home=home)
     vehicle = Vehicle(stack, params, home)
-    module = MavlinkModule(vehicle, params, wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID))
+    battery = BatteryConfig(cells=params["BAT_N_CELLS"], capacity_mah=params["BAT_CAPACITY"],
+                            v_charged=params["BAT_V_CHARGED"], v_empty=params["BAT_V_EMPTY"],
+                            v_load_drop=params["BAT_V_LOAD_DROP"])  # the pack as the parameters describe it at start
+    module = MavlinkModule(vehicle, params, wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID), battery=battery)
 
     def check(name: str, candidate) -> str | None:
         if name not in CONTROLLER_PARAMS:

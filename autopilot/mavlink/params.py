@@ -156,7 +156,7 @@ def _px4_defs() -> list[ParamDef]:
         _real("BAT_V_CHARGED", 4.05, 3.0, 5.0, "V", "full cell voltage"),
         _real("BAT_V_EMPTY", 3.5, 2.5, 4.5, "V", "empty cell voltage"),
         _real("BAT_V_LOAD_DROP", 0.3, 0.0, 1.0, "V", "cell voltage drop under load"),
-        _real("BAT_CAPACITY", 2200.0, 100.0, 100_000.0, "mAh", "battery capacity"),
+        _real("BAT_CAPACITY", 5000.0, 100.0, 100_000.0, "mAh", "battery capacity"),
         _real("BAT_R_INTERNAL", 0.02, 0.0, 1.0, "Ohm", "internal resistance of the pack"),
         _real("BAT_LOW_THR", 0.15, 0.12, 0.5, "norm", "low battery threshold, fraction of capacity"),
         _real("BAT_CRIT_THR", 0.07, 0.05, 0.1, "norm", "critical battery threshold"),

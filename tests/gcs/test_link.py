@@ -92,8 +92,10 @@ def test_arm_takeoff_land_through_commands(loop):
     assert loop.run(20.0, until=lambda lp: lp.vehicle.mode is Mode.HOLD and lp.t > t0 + 2)
     assert loop.pos()[2] - loop.core.plant.airframe.rest_height == pytest.approx(loop.params["MIS_TAKEOFF_ALT"],
                                                                                abs=0.1)
-    st = loop.take("SYS_STATUS")[-1]  # the battery model: hover draws ~P/V = 180 W/kg * 1.6 kg / 12 V
-    assert 15.0 < st.current_battery / 100 < 40.0 and st.battery_remaining < 100
+    st = loop.take("SYS_STATUS")[-1]  # the battery model: hover draws P / V, P = 3 W + 180 W/kg * mass
+    af = loop.core.plant.airframe
+    hover_a = (3.0 + 180.0 * af.total_mass) / (loop.params["BAT_N_CELLS"] * loop.params["BAT_V_CHARGED"])
+    assert st.current_battery / 100 == pytest.approx(hover_a, rel=0.15) and st.battery_remaining < 100
     hb = loop.take("HEARTBEAT")[-1]  # sent at once on the mode change
     assert hb.base_mode & 128 and Mode.from_custom_mode(hb.custom_mode) is Mode.HOLD
     assert loop.take("EXTENDED_SYS_STATE")[-1].landed_state == M.MAV_LANDED_STATE_IN_AIR

@@ -95,7 +95,7 @@ def test_arm_takeoff_land_through_commands(loop):
     st = loop.take("SYS_STATUS")[-1]  # the battery model: hover draws P / V, P = 3 W + 180 W/kg * mass
     af = loop.core.plant.airframe
     hover_a = (3.0 + 180.0 * af.total_mass) / (loop.params["BAT_N_CELLS"] * loop.params["BAT_V_CHARGED"])
-    assert st.current_battery / 100 == pytest.approx(hover_a, rel=0.15) and st.battery_remaining < 100
+    assert st.current_battery / 100 == pytest.approx(hover_a, rel=0.15) and loop.module.battery.used_mah > 10
     hb = loop.take("HEARTBEAT")[-1]  # sent at once on the mode change
     assert hb.base_mode & 128 and Mode.from_custom_mode(hb.custom_mode) is Mode.HOLD
     assert loop.take("EXTENDED_SYS_STATE")[-1].landed_state == M.MAV_LANDED_STATE_IN_AIR

@@ -1,14 +1,13 @@
 """The paper's figures of a flight, one function per figure.
 
 Input: any object with ``FlightData``'s fields (``coax_sim.runner.FlightData``, a
-``LoggedFlight`` read back from the ULog, or ``load`` of a ``flight.npz``). Frames: W z-up (x
+``LoggedFlight`` read back from the ULog). Frames: W z-up (x
 east, y north), angles as the paper's ZYX Euler angles; raw IMU in body FRD. SI units, angles
 in deg. Every time-axis panel spans the flight, t[0] to t[-1].
 """
 from __future__ import annotations
 
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any, Callable, NamedTuple
 
 import matplotlib
@@ -19,7 +18,6 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from coax_model import frames  # noqa: E402
-from coax_model.airframe import Airframe  # noqa: E402
 from coax_model.dynamics import jit  # noqa: E402
 from coax_model.kinematics import euler_rate_matrix_into  # noqa: E402
 
@@ -34,16 +32,6 @@ class Limits(NamedTuple):
     """Actuator saturation limits drawn on the control-signal figure."""
     tau_max: float  # servo torque, N m
     w_max: float  # rotor speed, rad/s
-
-    @classmethod
-    def of(cls, airframe: Airframe) -> Limits:
-        return cls(airframe.servo.tau_max, airframe.rotor.w_max)
-
-
-def load(path: str | Path) -> SimpleNamespace:
-    """A ``flight.npz`` (``FlightData.save``) with attribute access."""
-    with np.load(path, allow_pickle=False) as f:
-        return SimpleNamespace(**{k: f[k] for k in f.files})
 
 
 def has_sensors(data: Any) -> bool:
@@ -228,11 +216,10 @@ def figures(data: Any, limits: Limits) -> dict[str, Figure]:
     return {name: make(data, limits) for name, make in makers.items()}
 
 
-def plot_flight(data: Any, limits: Limits | Airframe, out_dir: str | Path, svg: bool = False) -> list[Path]:
+def plot_flight(data: Any, limits: Limits, out_dir: str | Path, svg: bool = False) -> list[Path]:
     """Write the figures into out_dir as PNG (and SVG); returns their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    limits = Limits.of(limits) if isinstance(limits, Airframe) else limits
     written = []
     for name, fig in figures(data, limits).items():
         for ext in ("png", "svg") if svg else ("png",):

@@ -10,6 +10,8 @@ import argparse
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
+
 from autopilot.logger.flight_ulog import LoggedFlight, read_flight
 
 from . import plots
@@ -55,6 +57,9 @@ def plot_log(log_path: str | Path, out_dir: str | Path | None = None, svg: bool 
     log_path = Path(log_path)
     out = Path(out_dir) if out_dir is not None else log_path.parent
     data = read_flight(log_path)
+    if not len(data.t) or np.all(data.truth[:, :8] == 0) or np.isnan(data.truth[:, :8]).all():
+        raise ValueError(f"{log_path} has no ground truth (the autopilot's own log): plot the run's "
+                         "flight.ulg, which coax-sim writes with the simulator's truth merged in")
     written = plots.plot_flight(data, plots.Limits(data.tau_max, data.w_max), out, svg=svg)
     (out / "summary.md").write_text(summary(data, log_path))
     return [*written, out / "summary.md"]
@@ -70,7 +75,8 @@ def add_plot_parser(subparsers) -> None:
     """Register ``plot LOG [--out DIR] [--no-svg]`` on a subparsers object."""
     p = subparsers.add_parser("plot", help="figures and summary.md of a flight log (ULog)",
                               description="The paper's figures (PNG, SVG) and summary.md (metrics) "
-                                          "of a flight log written by coax-sim fly or coax-autopilot.")
+                                          "of a flight log with ground truth: the flight.ulg that coax-sim fly writes "
+                                          "(in process or merged from both processes' logs).")
     p.add_argument("log", metavar="LOG", type=Path, help="the flight's .ulg file")
     p.add_argument("--out", metavar="DIR", type=Path, help="output folder (default: the log's folder)")
     p.add_argument("--no-svg", action="store_true", help="PNG only")

@@ -123,3 +123,15 @@ def test_plot_command_defaults_to_the_logs_folder(logged):
     args = parser.parse_args(["plot", str(path), "--no-svg"])
     assert args.func(args) == 0
     assert (path.parent / "summary.md").exists() and (path.parent / "controls.png").exists()
+
+
+def test_a_log_without_ground_truth_is_refused_clearly(tmp_path):
+    """The autopilot's own autopilot.ulg has no truth: plot says which log to plot instead."""
+    from autopilot.logger.flight_ulog import FlightUlog
+    path = tmp_path / "autopilot.ulg"
+    with FlightUlog(path, {}, {"scenario": "gcs"}, airframe=AF) as log:
+        for k in range(50):
+            log.step(k * 0.004, None, np.zeros(16), np.zeros(15), np.zeros(3), np.zeros(8), np.zeros(4), None,
+                     "disarmed")
+    with pytest.raises(ValueError, match="no ground truth"):
+        plot_log(path, tmp_path / "out")

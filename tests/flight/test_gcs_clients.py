@@ -109,11 +109,12 @@ MAVPROXY = shutil.which("mavproxy.py", path=os.path.dirname(sys.executable)) or 
 
 
 @pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is installed by make setup")
-def test_mavproxy_arms_changes_mode_takes_off_and_lands(pair):
+def test_mavproxy_arms_changes_mode_takes_off_and_lands(pair, tmp_path):
     """MAVProxy's console through a pipe (its --cmd runs before the vehicle is known)."""
     proc = subprocess.Popen([MAVPROXY, f"--master=udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + 17}", "--nowait",
                              "--target-system=18", "--source-system=254"], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
+                            cwd=tmp_path)  # it writes mav.tlog and mav.parm into its working folder
     lines: list[str] = []
 
     def wait_for(text, timeout=60.0):

@@ -68,7 +68,6 @@ def _run(args: argparse.Namespace) -> int:
         store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
         vehicle, module = build_vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
         stack = vehicle.stack
-        tap = None
         if args.log_dir:  # the GCS link's traffic, both ways, as QGroundControl records it (wall-clock stamps)
             from .logger.tlog import TlogWriter
             Path(args.log_dir).mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from autopilot.estimator import Ekf, EkfConfig
+from autopilot.flight.estimator import Ekf, EkfConfig
 from coax_model.frames import Home, ned_to_geodetic
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample
 

@@ -10,7 +10,7 @@ import statistics
 
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
-from autopilot.scenarios import SCENARIOS
+from coax_sim.scenarios import SCENARIOS
 
 
 def main() -> None:

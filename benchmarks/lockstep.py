@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.scenarios import ScenarioParams
+from coax_sim.scenarios import ScenarioParams
 from coax_sim.split import fly_split
 
 

@@ -1,25 +1,15 @@
 """Compiled rigid-body dynamics of the four-body model: M(q) qdd + h(q, qd) = Q(q, u).
 
 The terms come from the symbolic derivation (``_generated.py``) and are compiled with numba
-(``cache=True``). Set ``COAX_NO_JIT=1`` to run them as plain Python (debugging).
+(``coax_model.jit``; ``COAX_NO_JIT=1`` runs them as plain Python).
 Coordinates, inputs and frames: see ``coax_model.derive``.
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-from . import _generated as gen
-
-if os.environ.get("COAX_NO_JIT") == "1":
-    def jit(f):
-        return f
-else:
-    from numba import njit
-
-    def jit(f):
-        return njit(cache=True, fastmath=False)(f)
+from coax_model import _generated as gen
+from coax_model.jit import jit
 
 N_Q = 8
 N_U = 4

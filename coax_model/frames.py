@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 
-from .dynamics import jit
+from coax_model.jit import jit
 
 # Constant axis permutations (each is its own inverse).
 ENU_TO_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -146,7 +146,7 @@ def geodetic_to_ned(lat_deg: float, lon_deg: float, alt_m: float, home: Home) ->
 class GeodeticMap:
     """NED (m, about home) -> WGS84 (lat, lon deg, height m): the same map as
     ned_to_geodetic (pymap3d), in closed form with scalar math (Heikkinen), ~25x faster;
-    agrees to < 1e-9 deg and < 1e-6 m within tens of km (tests/protocol/test_wire.py).
+    agrees to < 1e-9 deg and < 1e-6 m within tens of km (tests/coax_link/test_wire.py).
     For per-step use (ground truth, telemetry); ``geodetic_map(home)`` caches one per home."""
 
     A = 6378137.0

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import jit
+from coax_model.jit import jit
 
 
 @jit

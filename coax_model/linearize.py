@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dynamics import hover_u, input_jacobian_u, mass_matrix_at, rest_jacobian_q, rigid_qdd
+from coax_model.dynamics import hover_u, input_jacobian_u, mass_matrix_at, rest_jacobian_q, rigid_qdd
 
 N_X, N_U = 16, 4
 

@@ -7,16 +7,16 @@ import json
 import sys
 from pathlib import Path
 
-from autopilot.control.design import ControllerConfig
+from autopilot.flight.control.design import ControllerConfig
 from coax_model.airframe import load_airframe
-from coax_model.command import run_command
+from coax_cli.command import run_command
 
-from autopilot.flight_stack import ESTIMATORS
+from autopilot.flight.stack import ESTIMATORS
 from coax_model.airframes.presets import PRESETS
 
-from .runner import fly
-from .split import fly_split
-from autopilot.scenarios import SCENARIOS, ScenarioParams
+from coax_sim.runner import fly
+from coax_sim.split import fly_split
+from coax_sim.scenarios import SCENARIOS, ScenarioParams
 
 
 def _add_fly(sub) -> None:
@@ -77,7 +77,7 @@ def _fly(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
     if args.via == "mavsdk":
-        from .via_mavsdk import fly_via_mavsdk
+        from coax_sim.via_mavsdk import fly_via_mavsdk
         m, _ = fly_via_mavsdk(args.scenario, out_dir=out, params=params, instance=args.instance,
                            speed_factor=10.0 if args.speed_factor is None else args.speed_factor, seed=args.seed,
                            airframe=args.airframe, estimator=args.estimator)
@@ -86,7 +86,7 @@ def _fly(args: argparse.Namespace) -> int:
               f"landed {m['landed']}, disarmed {m['disarmed']}")
         print(f"wrote {out / 'metrics.json'} and {out / 'flight.ulg'} (and the processes' logs)")
         if args.plot:
-            from .plot_log import plot_log
+            from coax_sim.plot_log import plot_log
             for path in plot_log(out / "flight.ulg", out):
                 print(f"wrote {path}")
         return 0 if m["script_exit_code"] == 0 and m["landed"] and m["disarmed"] else 1
@@ -114,7 +114,7 @@ def _fly(args: argparse.Namespace) -> int:
                   "sensor_preset": args.sensor_preset, "mode": args.mode}, airframe=plant_af_scaled)
     print(f"wrote {out / 'metrics.json'}, {out / 'flight.npz'} and {out / 'flight.ulg'}")
     if args.plot:
-        from .plot_log import plot_log
+        from coax_sim.plot_log import plot_log
         for path in plot_log(out / "flight.ulg", out):
             print(f"wrote {path}")
     return 0
@@ -140,7 +140,7 @@ def _run(args: argparse.Namespace) -> int:
     import signal
     import time
 
-    from .launcher import Pair
+    from coax_sim.launcher import Pair
 
     out = Path(args.log_dir or f"runs/sitl-{args.instance}")
     stop = []
@@ -166,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     _add_fly(sub)
     _add_run(sub)
-    from .plot_log import add_plot_parser
+    from coax_sim.plot_log import add_plot_parser
     add_plot_parser(sub)
     return ap
 

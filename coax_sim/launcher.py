@@ -13,7 +13,7 @@ from pathlib import Path
 
 from autopilot.mavlink.messages import API_BASE_PORT, API_LOCAL_BASE_PORT, GCS_BASE_PORT, GCS_LOCAL_BASE_PORT
 
-from .split import _stop
+from coax_sim.split import _stop
 
 READY_TIMEOUT_S = 60.0
 SIM_READY, AUTOPILOT_READY = "simulator on", "GCS link on"
@@ -41,7 +41,7 @@ class Pair:
         self.sim_cmd = [py, "-m", "sitl.cli", "serve", "--instance", str(instance), "--speed-factor",
                         str(speed_factor), "--seed", str(seed), "--sensor-preset", sensor_preset,
                         "--log-dir", str(self.out_dir), *sim_args]
-        self.ap_cmd = [py, "-m", "autopilot.cli", "run", "--instance", str(instance), "--estimator", estimator,
+        self.ap_cmd = [py, "-m", "autopilot.app.cli", "run", "--instance", str(instance), "--estimator", estimator,
                        "--log-dir", str(self.out_dir), "--gcs-host", gcs_host, *autopilot_args]
         if airframe:
             self.sim_cmd += ["--airframe", airframe]

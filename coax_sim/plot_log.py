@@ -14,8 +14,8 @@ import numpy as np
 
 from autopilot.logger.flight_ulog import LoggedFlight, read_flight
 
-from . import plots
-from .runner import estimation_metrics, metrics
+from coax_sim import plots
+from coax_sim.runner import estimation_metrics, metrics
 
 _INTERNAL_INFO = ("coax_home", "coax_tracking", "coax_tau_max", "coax_w_max", "coax_gps_delay_s")
 

@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from coax_model import frames  # noqa: E402
-from coax_model.dynamics import jit  # noqa: E402
+from coax_model.jit import jit  # noqa: E402
 from coax_model.kinematics import euler_rate_matrix_into  # noqa: E402
 
 REF, TRUTH, EST, RAW = dict(color="k", ls="--", lw=1.0), dict(color="C0", lw=1.3), \

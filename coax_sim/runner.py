@@ -13,13 +13,13 @@ from typing import Callable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from autopilot.control.design import ControllerConfig
-from autopilot.flight_log import SensorLog
-from autopilot.flight_stack import ESTIMATORS, FlightStack
-from autopilot.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
+from autopilot.flight.control.design import ControllerConfig
+from autopilot.logger.flight_log import SensorLog
+from autopilot.flight.stack import ESTIMATORS, FlightStack
+from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
-from coax_model.wire import ActuatorScaling, quantize_command, quantize_samples
+from coax_link.wire import ActuatorScaling, quantize_command, quantize_samples
 from sitl.core import SimulatorCore
 
 

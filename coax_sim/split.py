@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.scenarios import ScenarioParams, build_script, ground_position
+from coax_sim.scenarios import ScenarioParams, build_script, ground_position
 from coax_model.airframe import load_airframe
 
-from .runner import FlightData, FlightResult, estimation_metrics, metrics
+from coax_sim.runner import FlightData, FlightResult, estimation_metrics, metrics
 
 READY_TIMEOUT_S = 30.0
 
@@ -48,7 +48,7 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
     py = sys.executable
     sim_cmd = [py, "-m", "sitl.cli", "serve", "--instance", str(instance), "--speed-factor", str(speed_factor),
                "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir)]
-    ap_cmd = [py, "-m", "autopilot.cli", "run", "--instance", str(instance), "--scenario", scenario,
+    ap_cmd = [py, "-m", "autopilot.app.cli", "run", "--instance", str(instance), "--scenario", scenario,
               "--estimator", estimator, "--log-dir", str(out_dir), *_params_args(params), *extra_autopilot_args]
     if airframe_path:
         sim_cmd += ["--airframe", airframe_path]

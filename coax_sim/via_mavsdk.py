@@ -17,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.scenarios import ScenarioParams
+from coax_sim.scenarios import ScenarioParams
 from coax_model.airframe import load_airframe
 
 from autopilot.logger.flight_ulog import write_flight
 
-from .launcher import Pair
-from .runner import FlightData, estimation_metrics, metrics
-from .split import merge_logs
+from coax_sim.launcher import Pair
+from coax_sim.runner import FlightData, estimation_metrics, metrics
+from coax_sim.split import merge_logs
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
            "offboard_helix": "offboard_helix"}

@@ -36,7 +36,7 @@ from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPla
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, Health, HomePosition, LandedState, TelemetryAsync
 
-from autopilot.scenarios import ScenarioParams
+from coax_sim.scenarios import ScenarioParams
 from coax_model.frames import Home, ned_to_geodetic
 from gcs_scripts.geometry import Waypoint, path_length, segment_lengths
 

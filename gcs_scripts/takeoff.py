@@ -11,7 +11,7 @@ import argparse
 
 from gcs_scripts import common
 
-HOLD_S = 5.0  # s at the altitude before landing, as autopilot.scenarios' takeoff scenario
+HOLD_S = 5.0  # s at the altitude before landing, as coax_sim.scenarios' takeoff scenario
 
 
 def parser() -> argparse.ArgumentParser:

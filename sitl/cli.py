@@ -12,10 +12,10 @@ import signal
 import sys
 
 from coax_model.airframe import load_airframe
-from coax_model.command import run_command
+from coax_cli.command import run_command
 
-from .open_loop import OUTPUT_COLUMNS, open_loop
-from .plant import PlantOptions
+from sitl.open_loop import OUTPUT_COLUMNS, open_loop
+from sitl.plant import PlantOptions
 
 
 def _open_loop(args: argparse.Namespace) -> int:
@@ -32,8 +32,8 @@ def _open_loop(args: argparse.Namespace) -> int:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from .core import SimulatorCore, TruthLog
-    from .hil_server import HilServer, pin_to_cpu, write_outputs
+    from sitl.core import SimulatorCore, TruthLog
+    from sitl.hil_server import HilServer, pin_to_cpu, write_outputs
 
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
                         format="coax-sitl: %(message)s", stream=sys.stderr)
@@ -63,7 +63,7 @@ def _warm_up(airframe, preset: str) -> None:
     """Compile / load the JIT kernels on a scratch vehicle, so the first real steps are fast."""
     import numpy as np
 
-    from .core import SimulatorCore
+    from sitl.core import SimulatorCore
     scratch = SimulatorCore(airframe, sensor_preset=preset)
     for armed in (False, True):
         scratch.sensor_step()

@@ -24,8 +24,8 @@ from coax_model.airframes.presets import sensor_config
 from coax_model.frames import Home
 from coax_model.samples import TruthSample
 
-from .plant import Plant, PlantOptions
-from .sensors import SensorSuite, truth_from_plant
+from sitl.plant import Plant, PlantOptions
+from sitl.sensors import SensorSuite, truth_from_plant
 
 
 class SimulatorCore:

@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from coax_model import wire
+from coax_link import wire
 
-from .core import SimulatorCore, TruthLog
+from sitl.core import SimulatorCore, TruthLog
 
 log = logging.getLogger("coax_sitl.hil_server")
 

@@ -14,7 +14,7 @@ from typing import TextIO
 
 import numpy as np
 
-from .plant import STATE_NAMES, Plant, PlantOptions
+from sitl.plant import STATE_NAMES, Plant, PlantOptions
 
 INPUT_COLUMNS = ("t", "tau_p", "tau_r", "w1", "w2")
 OUTPUT_COLUMNS = ("t", *STATE_NAMES, "tau_p", "tau_r", "w1", "w2", "energy")

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from coax_model.airframe import Airframe
-from coax_model.dynamics import accelerations_into, energy, input_forces, jit
+from coax_model.dynamics import accelerations_into, energy, input_forces
+from coax_model.jit import jit
 from coax_model.kinematics import euler_rate_matrix_into, rotation_zyx_into
 
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "theta_p", "theta_r",

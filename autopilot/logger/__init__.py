@@ -3,7 +3,7 @@
 Both flush by wall clock (at least once a second by default), so a killed process leaves a
 readable log up to its last flush.
 """
-from .tlog import TlogWriter
-from .ulog import LogLevel, Topic, UlogWriter
+from autopilot.logger.tlog import TlogWriter
+from autopilot.logger.ulog import LogLevel, Topic, UlogWriter
 
 __all__ = ["LogLevel", "TlogWriter", "Topic", "UlogWriter"]

@@ -55,9 +55,9 @@ from coax_model.airframe import Airframe
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
 
-from ..estimator.status import Estimate
-from ..modes import Mode
-from .ulog import LogLevel, UlogWriter
+from autopilot.flight.estimator.status import Estimate
+from autopilot.commander.modes import Mode
+from autopilot.logger.ulog import LogLevel, UlogWriter
 
 PHASES = ("disarmed", "armed", "flying", "landing")  # commander phases, as coax_phase numbers them
 NAV_STATE = {Mode.POSITION: 2, Mode.MISSION: 3, Mode.HOLD: 4, Mode.RETURN: 5, Mode.OFFBOARD: 14,

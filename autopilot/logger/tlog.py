@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import struct
 
-from .sink import LogFile
+from autopilot.logger.sink import LogFile
 
 _STAMP = struct.Struct(">Q")
 

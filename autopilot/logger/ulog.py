@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .sink import LogFile
+from autopilot.logger.sink import LogFile
 
 _MAGIC = b"ULog\x01\x12\x35"
 _VERSION = 1

@@ -11,7 +11,7 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from ..modes import Mode
+from autopilot.commander.modes import Mode
 
 M = mavlink
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4

@@ -18,15 +18,15 @@ from coax_model import frames
 from coax_model.dynamics import hover_input
 from coax_model.samples import GpsSample
 
-from ..battery import Battery, BatteryConfig
-from ..mission_item import MISSION
-from ..modes import MAIN_AUTO, MAIN_OFFBOARD, Mode
-from . import telemetry
-from .commands import ACCEPTED, DENIED, FAILED, command_params, set_mode, vehicle_command
-from .messages import statustext
-from .mission_transfer import MissionProtocol, MissionStore
-from .params import ParamProtocol, ParamStore
-from .streams import API_RATES_HZ, GCS_RATES_HZ, Streams
+from autopilot.battery import Battery, BatteryConfig
+from autopilot.navigator.mission_item import MISSION
+from autopilot.commander.modes import MAIN_AUTO, MAIN_OFFBOARD, Mode
+from autopilot.mavlink import telemetry
+from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, command_params, set_mode, vehicle_command
+from autopilot.mavlink.messages import statustext
+from autopilot.mavlink.mission_transfer import MissionProtocol, MissionStore
+from autopilot.mavlink.params import ParamProtocol, ParamStore
+from autopilot.mavlink.streams import API_RATES_HZ, GCS_RATES_HZ, Streams
 
 M = mavlink
 GCS, API = 0, 1  # link ids

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.mission_item import FENCE, MISSION, RALLY, MissionItem
+from autopilot.navigator.mission_item import FENCE, MISSION, RALLY, MissionItem
 
 # --- MAV_MISSION_RESULT ------------------------------------------------------------------------
 ACCEPTED = mavlink.MAV_MISSION_ACCEPTED  # 0

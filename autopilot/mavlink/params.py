@@ -24,8 +24,8 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.commander import CommanderConfig
-from autopilot.control.design import LqrWeights
+from autopilot.commander.arming import CommanderConfig
+from autopilot.flight.control.design import LqrWeights
 
 INT32, REAL32 = "INT32", "REAL32"
 HASH_CHECK = "_HASH_CHECK"

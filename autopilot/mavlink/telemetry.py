@@ -17,7 +17,7 @@ from coax_model import frames
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
 from coax_model.samples import GpsSample
 
-from .messages import CAPABILITIES, FLIGHT_SW_VERSION, MAV_AUTOPILOT_PX4, MAV_TYPE_COAXIAL, protocol_version, sw_version
+from autopilot.mavlink.messages import CAPABILITIES, FLIGHT_SW_VERSION, MAV_AUTOPILOT_PX4, MAV_TYPE_COAXIAL, protocol_version, sw_version
 
 # SYS_STATUS sensor bits (MAV_SYS_STATUS_SENSOR)
 S = mavlink

@@ -10,10 +10,10 @@ from __future__ import annotations
 import socket
 from typing import Callable
 
-from coax_model import wire
+from coax_link import wire
 
-from .link import API, GCS
-from .messages import API_BASE_PORT, API_LOCAL_BASE_PORT, GCS_BASE_PORT, GCS_LOCAL_BASE_PORT
+from autopilot.mavlink.link import API, GCS
+from autopilot.mavlink.messages import API_BASE_PORT, API_LOCAL_BASE_PORT, GCS_BASE_PORT, GCS_LOCAL_BASE_PORT
 
 
 class UdpEndpoint:

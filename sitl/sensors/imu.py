@@ -9,8 +9,8 @@ from coax_model.airframe import ImuSensor
 from coax_model.frames import flu_to_frd
 from coax_model.samples import ImuSample, TruthSample
 
-from .noise import TriaxialError
-from .quantise import Quantiser
+from sitl.sensors.noise import TriaxialError
+from sitl.sensors.quantise import Quantiser
 
 STANDARD_G = 9.80665  # m/s^2: the unit of the accelerometer's range and step
 _ZERO3 = np.zeros(3)

@@ -9,7 +9,7 @@ from coax_model.airframe import MagSensor
 from coax_model.frames import R_ned_frd_from_R_wb
 from coax_model.samples import MagSample, TruthSample
 
-from .noise import TriaxialError
+from sitl.sensors.noise import TriaxialError
 
 
 def earth_field_ned(declination_deg: float, inclination_deg: float, strength_gauss: float) -> np.ndarray:

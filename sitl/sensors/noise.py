@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from coax_model.airframe import NoiseModel
-from coax_model.dynamics import jit
+from coax_model.jit import jit
 
 
 class GaussMarkov:

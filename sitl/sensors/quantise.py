@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from coax_model.dynamics import jit
+from coax_model.jit import jit
 
 
 class Quantiser:

@@ -8,7 +8,7 @@ import numpy as np
 from coax_model.airframe import ServoEncoderSensor
 from coax_model.samples import ServoSample, TruthSample
 
-from .quantise import Quantiser
+from sitl.sensors.quantise import Quantiser
 
 
 class ServoEncoderModel:

@@ -9,11 +9,11 @@ from coax_model.airframes.presets import SensorsConfig
 from coax_model.frames import Home
 from coax_model.samples import TruthSample
 
-from .baro import BaroModel
-from .gps import GpsModel
-from .imu import ImuModel
-from .mag import MagModel
-from .servo import ServoEncoderModel
+from sitl.sensors.baro import BaroModel
+from sitl.sensors.gps import GpsModel
+from sitl.sensors.imu import ImuModel
+from sitl.sensors.mag import MagModel
+from sitl.sensors.servo import ServoEncoderModel
 
 TICK_TOLERANCE = 1e-3  # ticks: how far truth.t may sit from k / clock_hz and still be tick k
 

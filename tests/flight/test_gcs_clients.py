@@ -13,7 +13,7 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT, register
-from autopilot.modes import Mode
+from autopilot.commander.modes import Mode
 from coax_sim.launcher import Pair
 
 M = mavutil.mavlink

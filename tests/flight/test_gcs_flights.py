@@ -6,7 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from autopilot.scenarios import ScenarioParams
+from coax_sim.scenarios import ScenarioParams
 from coax_sim.via_mavsdk import fly_via_mavsdk
 
 SPEED_FACTOR = 10.0

@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-import autopilot.control.lqr as lqr_module
-from autopilot.control.design import ControllerConfig
+import autopilot.flight.control.lqr as lqr_module
+from autopilot.flight.control.design import ControllerConfig
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
-from autopilot.scenarios import ScenarioParams
+from coax_sim.scenarios import ScenarioParams
 
 AF = load_airframe()
 

@@ -4,7 +4,7 @@ import socket
 
 import numpy as np
 
-from autopilot.scenarios import ScenarioParams
+from coax_sim.scenarios import ScenarioParams
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
 from coax_sim.split import fly_split

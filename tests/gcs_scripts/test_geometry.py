@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from autopilot.scenarios import ScenarioParams
+from coax_sim.scenarios import ScenarioParams
 from coax_model.frames import Home, geodetic_to_ned
 from gcs_scripts import common, helix, hover, offboard_helix, square, takeoff
 from gcs_scripts.geometry import Helix, Waypoint, path_length, segment_lengths, square_corners

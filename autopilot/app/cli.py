@@ -1,0 +1,162 @@
+"""``coax-autopilot``: the flight-stack process (EKF, LQR, commander, navigator)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from coax_model.airframe import load_airframe
+from coax_cli.command import run_command
+
+from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design
+
+
+def _gains(args: argparse.Namespace) -> int:
+    af = load_airframe(args.airframe)
+    cfg = ControllerConfig(rate_hz=args.rate, delay_samples=args.delay_samples,
+                           integral=not args.no_integral, rotor_lag=not args.no_rotor_lag)
+    d = design(af, cfg)
+    eig = closed_loop_eigenvalues(d, args.delay_samples)
+    worst = eig[np.argmax(np.abs(eig))]
+    print(f"airframe {af.name} ({af.source}); controller {args.rate:g} Hz, design delay {args.delay_samples}")
+    print(f"design state: 16 rigid-body + {d.n_plant - 16} rotor-speed + {d.n_int} integral"
+          f" + {4 * d.delay_samples} delayed-command = {d.K.shape[1]}")
+    print(f"largest closed-loop eigenvalue |z| = {abs(worst):.6f} "
+          f"({abs(np.angle(worst)) * args.rate / (2 * np.pi):.2f} Hz) -> {'stable' if abs(worst) < 1 else 'UNSTABLE'}")
+    with np.printoptions(precision=4, suppress=True, linewidth=200):
+        print("K (rows tau_p, tau_r, w1, w2) =")
+        print(d.K)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    import dataclasses
+    import signal
+    import time
+    from pathlib import Path
+
+    from coax_link.wire import TCP_BASE_PORT
+
+    from autopilot.flight.stack import FlightStack
+    from coax_model.frames import Home
+
+    from autopilot.logger.flight_log import AutopilotLog, SensorLog
+    from autopilot.app.compose import GcsLoop, build_vehicle
+    from autopilot.app.hil_client import HilClient, ScenarioPilot
+    from autopilot.app.warmup import warm_up
+    from autopilot.mavlink.params import ParamStore, default_params_path
+    from autopilot.mavlink.link import GCS
+    from autopilot.mavlink.udp import open_links
+    from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
+
+    af = load_airframe(args.airframe)
+    sim = args.sim or f"tcp:127.0.0.1:{TCP_BASE_PORT + args.instance}"
+    proto, _, hostport = sim.partition(":")
+    host, _, port = hostport.rpartition(":")
+    if proto != "tcp" or not host or not port.isdigit():
+        raise ValueError(f"--sim must look like tcp:HOST:PORT, got {sim!r}")
+    ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
+                           delay_samples=args.delay_samples)
+    endpoints: dict = {}
+    tap = None
+    if args.scenario:
+        stack = FlightStack(af, ctl, estimator=args.estimator)
+        params = ScenarioParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ScenarioParams)})
+        pilot = ScenarioPilot(stack, ScenarioDriver(stack, build_script(args.scenario, ground_position(af), params)))
+    else:  # a MAVLink vehicle on the GCS and API links, flown by whoever connects
+        store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
+        vehicle, module = build_vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
+        stack = vehicle.stack
+        if args.log_dir:  # the GCS link's traffic, both ways, as QGroundControl records it (wall-clock stamps)
+            from autopilot.logger.tlog import TlogWriter
+            Path(args.log_dir).mkdir(parents=True, exist_ok=True)
+            tlog = TlogWriter(Path(args.log_dir) / "gcs.tlog")
+            tap = lambda link, data: tlog.write(data, time.time_ns() // 1000) if link == GCS else None  # noqa: E731
+        endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host, tap=tap)
+        pilot = GcsLoop(vehicle, module, endpoints)
+    log = None
+    if args.log_dir:
+        from autopilot.logger.flight_ulog import FlightUlog
+        Path(args.log_dir).mkdir(parents=True, exist_ok=True)
+        values = {n: store[n] for n in store.names} if not args.scenario else {
+            "COAX_FF_EN": int(ctl.feedforward), "COAX_INT_EN": int(ctl.integral)}
+        ulog = FlightUlog(Path(args.log_dir) / "autopilot.ulg", values,
+                          {"scenario": args.scenario or "gcs", "estimator": args.estimator, "process": "coax-autopilot"},
+                          airframe=af)
+        if not args.scenario:
+            store.subscribe(ulog.param)
+        log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s), ulog=ulog)
+    client = HilClient(stack, pilot, host=host, port=int(port), instance=args.instance, log=log)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: client.stop())
+    print(f"coax-autopilot: connecting to {sim} (estimator {args.estimator}"
+          f"{', scenario ' + args.scenario if args.scenario else ''})", flush=True)
+    for link, ep in endpoints.items():
+        name = ("GCS", "API")[link]
+        print(f"coax-autopilot: {name} link on udp {ep.sock.getsockname()[0]}:{ep.sock.getsockname()[1]} "
+              f"-> {ep.remote[0]}:{ep.remote[1]} (sysid {module.sysid})", flush=True)
+    warm_up(af, ctl)  # compile before the simulator's clock starts (it free-runs until the first reply)
+    try:
+        ok = client.run(until_done=args.scenario is not None)
+    finally:
+        for ep in endpoints.values():
+            ep.close()
+        if tap is not None:
+            tlog.close()
+    if log is not None:
+        out = Path(args.log_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        log.save(out / "autopilot.npz")
+        log.close()
+        print(f"coax-autopilot: wrote {out / 'autopilot.npz'} ({client.steps} steps)", flush=True)
+    return 0 if ok or client.stopping else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+    g = sub.add_parser("gains", help="design the LQR for an airframe and print the gain and stability")
+    g.add_argument("--airframe", metavar="F", help="airframe TOML (default: the paper's)")
+    g.add_argument("--rate", type=float, default=250.0, help="controller rate, Hz")
+    g.add_argument("--delay-samples", type=int, choices=(0, 1), default=0)
+    g.add_argument("--no-integral", action="store_true")
+    g.add_argument("--no-rotor-lag", action="store_true")
+    g.set_defaults(func=_gains)
+
+    import dataclasses
+
+    from autopilot.flight.stack import ESTIMATORS
+    from coax_sim.scenarios import SCENARIOS, ScenarioParams
+    r = sub.add_parser("run", help="the flight-stack process: connect to coax-sitl and fly",
+                       description="Connect to the simulator (PX4 simulator protocol, lockstep) and run the "
+                                   "flight stack; with --scenario, fly that scenario and exit when landed; "
+                                   "without, be a PX4-style MAVLink vehicle on the GCS link (18570+i -> UDP "
+                                   "14550, QGroundControl) and the API link (14580+i -> 14540+i, MAVSDK).")
+    r.add_argument("--sim", metavar="tcp:HOST:PORT", help="simulator address (default tcp:127.0.0.1:4560+instance)")
+    r.add_argument("--instance", type=int, default=0)
+    r.add_argument("--airframe", metavar="F", help="the autopilot's airframe file (default: the paper's)")
+    r.add_argument("--estimator", choices=ESTIMATORS, default="ekf")
+    r.add_argument("--scenario", choices=SCENARIOS)
+    r.add_argument("--log-dir", metavar="DIR")
+    r.add_argument("--gcs-host", default="127.0.0.1",
+                   help="address the GCS (18570+i) and API (14580+i) links bind to; 0.0.0.0 opens them up")
+    r.add_argument("--params-file", metavar="F",
+                   help="where parameters persist (default: per instance, under $COAX_SITL_DATA or ~/.local/share)")
+    r.add_argument("--no-feedforward", action="store_true")
+    r.add_argument("--no-integral", action="store_true")
+    r.add_argument("--delay-samples", type=int, choices=(0, 1), default=0)
+    defaults = ScenarioParams()
+    for f in dataclasses.fields(ScenarioParams):
+        r.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(defaults, f.name),
+                       help=argparse.SUPPRESS)
+    r.set_defaults(func=_run)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command(build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

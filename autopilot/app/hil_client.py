@@ -1,0 +1,205 @@
+"""The autopilot's simulator link: a thin adapter between PX4's simulator protocol (TCP client
+of the simulator's port 4560 + i) and the flight-stack core.
+
+Per step: the simulator's messages up to HIL_SENSOR id 0 are decoded (``wire.StepAssembler``)
+into samples, the flight stack handles them, the scenario driver runs its events, the stack
+computes the command, and exactly one HIL_ACTUATOR_CONTROLS (lockstep flag, PX4 mode bits)
+answers the HIL_SENSOR, stamped with its time_usec. The clock is the HIL_SENSOR time.
+
+On connecting it sends a HEARTBEAT and SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION: off (-1)
+when the stack flies on its EKF, every sensor period when it flies on the true state
+(``FlightStack(estimator="truth")``): then each HIL_STATE_QUATERNION, with the hinge encoders
+(DEBUG_VECT SERVO_ENC), is the state it flies on (``state_estimate.TruthStateSource``).
+
+Simulator gone (no data for ``sensor_timeout_s`` wall seconds, or the link closed): it says so
+("sensor timeout at t = ..."), sends nothing more, keeps its log, and reconnects; the same
+flight continues when the simulator comes back.
+"""
+from __future__ import annotations
+
+import gc
+import socket
+import sys
+import time
+from typing import Protocol
+import numpy as np
+
+from coax_link import wire
+
+from coax_model.frames import Home
+from coax_model.samples import ServoSample
+
+from autopilot.logger.flight_log import AutopilotLog
+from autopilot.flight.stack import FlightStack
+from coax_sim.scenarios import ScenarioDriver
+from autopilot.flight.state_estimate import TruthStateSource
+
+PROGRESS_S = 10.0  # sim seconds between progress lines
+SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
+
+
+class Pilot(Protocol):
+    """What flies the stack each step: a scenario script, or the MAVLink vehicle (gcs_app)."""
+
+    def step(self, t: float, samples: list) -> np.ndarray:
+        """The command for the period starting at t (s); ``samples`` were handled already."""
+
+    @property
+    def done(self) -> bool:
+        """The flight is over (the client may stop)."""
+
+    @property
+    def mode(self):
+        """The flight mode (``autopilot.commander.modes.Mode``), None without one."""
+
+
+class ScenarioPilot:
+    """A scenario script (``ScenarioDriver``, or none: stay on the ground) flying the stack."""
+
+    mode = None  # scenarios fly without PX4 modes
+
+    def __init__(self, stack: FlightStack, driver: ScenarioDriver | None):
+        self.stack, self.driver = stack, driver
+
+    def step(self, t: float, samples: list) -> np.ndarray:
+        if self.driver is not None:
+            self.driver.update(t)
+        return self.stack.step(t)
+
+    @property
+    def done(self) -> bool:
+        return self.driver is not None and self.driver.done and not self.stack.commander.armed
+
+
+class HilClient:
+    """Connects to the simulator, answers every HIL_SENSOR, reconnects when it goes away."""
+
+    def __init__(self, stack: FlightStack, pilot: Pilot, *, host: str, port: int,
+                 instance: int = 0, log: AutopilotLog | None = None, say=print, home: Home = Home(),
+                 sensor_timeout_s: float = SENSOR_TIMEOUT_S):
+        self.stack, self.pilot = stack, pilot
+        self.host, self.port = host, port
+        self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID, fast=True)
+        self.scaling = wire.ActuatorScaling.from_airframe(stack.airframe)
+        self.log = log
+        self.say = say
+        self.sensor_timeout_s = sensor_timeout_s
+        d = stack.controller.design
+        self.truth = TruthStateSource(stack.airframe, d.A, d.B, home) if stack.estimator is None else None
+        period_us = round(stack.controller.dt * 1e6)
+        self._interval = wire.encode_set_message_interval(wire.MSG_HIL_STATE_QUATERNION,
+                                                          -1 if self.truth is None else period_us)
+        self.sock: socket.socket | None = None
+        self.steps = 0
+        self.stopping = False
+        self.last_usec = -1  # time_usec of the last step handled
+        self.last_cmd = np.zeros(4)
+        self._next_progress = 0.0
+        self._wall0: tuple[float, float] | None = None  # (sim s, wall s) at the first step
+
+    def _progress(self, t: float) -> None:
+        """A line every PROGRESS_S of sim time: sim time, real-time factor, position, phase."""
+        now = time.perf_counter()
+        if self._wall0 is None:
+            self._wall0 = (t, now)
+        t0, w0 = self._wall0
+        rtf = (t - t0) / (now - w0) if now > w0 else 0.0
+        x, y, z = self.stack.q[:3]
+        self.say(f"autopilot: t = {t:7.1f} s, rtf {rtf:5.1f}x, position ({x:+.2f}, {y:+.2f}, {z:+.2f}) m, "
+                 f"{self.stack.phase.value}")
+        self._next_progress = t + PROGRESS_S
+
+    def _connect(self, deadline_s: float) -> bool:
+        t_end = time.monotonic() + deadline_s
+        while not self.stopping and time.monotonic() < t_end:
+            try:
+                s = socket.create_connection((self.host, self.port), timeout=1.0)
+            except OSError:
+                time.sleep(0.05)
+                continue
+            s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            s.settimeout(self.sensor_timeout_s)
+            self.sock = s
+            s.sendall(wire.pack(self.mav, wire.encode_heartbeat_autopilot(self.stack.commander.armed))
+                      + wire.pack(self.mav, self._interval))
+            if self.steps:
+                self.say(f"autopilot: simulator back at t = {self.last_usec / 1e6:.3f} s", file=sys.stderr)
+            return True
+        return False
+
+    def run(self, connect_deadline_s: float = 30.0, until_done: bool = True) -> bool:
+        """Fly until the scenario is done and the vehicle disarmed (or ``stop``). Returns True if
+        it ended that way. A simulator that goes away is reconnected (same flight)."""
+        gc.freeze()  # the start-up objects (imports, gains, JIT) leave the collector's scans: steadier steps
+        while not self.stopping:
+            if self.sock is None and not self._connect(connect_deadline_s):
+                self.say("autopilot: no simulator to connect to", file=sys.stderr)
+                return False
+            try:
+                if self._session(until_done):
+                    return True
+            except TimeoutError:
+                self.say(f"autopilot: sensor timeout at t = {self.last_usec / 1e6:.3f} s (no simulator data for "
+                         f"{self.sensor_timeout_s:g} s): commands stopped; reconnecting", file=sys.stderr)
+            except OSError as e:
+                self.say(f"autopilot: simulator link lost at t = {self.last_usec / 1e6:.3f} s ({e}): "
+                         "commands stopped; reconnecting", file=sys.stderr)
+            self._drop()
+        return False
+
+    def stop(self) -> None:
+        self.stopping = True
+
+    def _drop(self) -> None:
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+
+    def _session(self, until_done: bool) -> bool:
+        assembler = wire.StepAssembler()
+        truth = self.truth
+        while not self.stopping:
+            data = self.sock.recv(65536)
+            if not data:
+                raise ConnectionResetError("simulator closed the link")
+            for msg in self.mav.parse_buffer(data) or []:
+                if truth is not None and msg.get_msgId() == wire.MSG_HIL_STATE_QUATERNION:
+                    truth.ground_truth = wire.decode_ground_truth(msg)
+                samples = assembler.feed(msg)
+                if samples is None:
+                    continue
+                self._step(assembler.time_usec, samples)
+                if until_done and self.pilot.done:
+                    return True
+        return False
+
+    def _step(self, t_usec: int, samples: list) -> None:
+        t = t_usec / 1e6
+        if t_usec <= self.last_usec:  # a step repeated after a reconnection: answer, don't re-handle
+            self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, self.last_cmd, self.scaling,
+                                                           self.stack.commander.armed))
+            return
+        self.last_usec = t_usec
+        truth = self.truth
+        if truth is None:
+            for s in samples:
+                self.stack.handle(s)
+        else:
+            for s in samples:
+                if isinstance(s, ServoSample):
+                    truth.handle(s)
+            if truth.ready:
+                self.stack.set_truth(*truth.state())
+        if self.log is not None:
+            for s in samples:
+                self.log.add_sample(s)
+        cmd = self.last_cmd = self.pilot.step(t, samples)
+        armed = self.stack.commander.armed
+        if truth is not None:
+            truth.torques = cmd[:2].copy()
+        self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
+        if self.log is not None:
+            self.log.record(t, self.stack, cmd, self.pilot.mode)
+        self.steps += 1
+        if t >= self._next_progress:
+            self._progress(t)

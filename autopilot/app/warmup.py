@@ -1,0 +1,48 @@
+"""Compile the flight stack's kernels before the autopilot connects to the simulator.
+
+numba compiles on first call (or loads its cache); on a fresh machine that takes seconds, and
+a simulator free-running until the first HIL_ACTUATOR_CONTROLS would run that far ahead of the
+flight stack. So the autopilot first flies a throwaway stack for a moment on synthetic samples
+of a vehicle at rest at home (level, heading north, the airframe's Earth field): alignment,
+EKF predict and every fusion, the hinge observer, arming, a takeoff leg, the controller and
+the telemetry's frame conversions.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from coax_model.airframe import Airframe
+from coax_model.frames import Home
+from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
+
+from autopilot.flight.control.design import ControllerConfig
+from autopilot.flight.stack import FlightStack
+from autopilot.mavlink.telemetry import paper_to_ned
+
+WARMUP_S = 2.0  # sim seconds: past the EKF's alignment, then a few controller steps in flight
+
+
+def warm_up(airframe: Airframe, controller: ControllerConfig = ControllerConfig(), home: Home = Home()) -> None:
+    """Run a throwaway EKF flight stack for WARMUP_S on synthetic at-rest samples."""
+    stack = FlightStack(airframe, controller, estimator="ekf", home=home)
+    s, g = airframe.sensors, airframe.environment.g
+    inc, dec = math.radians(s.mag.inclination_deg), math.radians(s.mag.declination_deg)
+    field = s.mag.strength_gauss * np.array([math.cos(inc) * math.cos(dec), math.cos(inc) * math.sin(dec), math.sin(inc)])
+    pressure = 101325.0 * (1.0 - 2.25577e-5 * home.alt_m) ** 5.25588
+    dt = stack.controller.dt
+    armed = False
+    for k in range(int(round(WARMUP_S / dt))):
+        t = k * dt
+        stack.handle(ImuSample(t, np.array([0.0, 0.0, -g]), np.zeros(3)))
+        stack.handle(ServoSample(t, np.zeros(2)))
+        if k % 10 == 0:
+            stack.handle(MagSample(t, field))
+            stack.handle(BaroSample(t, pressure, 15.0, home.alt_m))
+        if k % 25 == 0:
+            stack.handle(GpsSample(t, home.lat_deg, home.lon_deg, home.alt_m, np.zeros(3), 3, 0.5, 0.8, 12))
+        if not armed and stack.estimator.ready:
+            armed = stack.arm(t)[0] and stack.takeoff(t, 1.0)
+        stack.step(t)
+    paper_to_ned(stack.q, stack.qd)  # the telemetry's conversions (compiled kinematics)

@@ -1,0 +1,315 @@
+"""Error-state EKF (PX4 EKF2-like) fusing IMU, GPS, barometer and magnetometer heading.
+
+Structure (docs/estimator.md): the filter state lives on a *fusion horizon* that lags the newest
+IMU sample by the largest sensor delay (EkfConfig.horizon_s). IMU samples wait in a ring buffer
+until the horizon reaches them; every measurement is queued by its valid time (delivery time minus
+its delay) and fused when the horizon gets there, so the 120 ms-late GPS meets the state of the
+instant it describes. The output state at the newest IMU time is the horizon state propagated
+through the buffered IMU samples, recomputed exactly after each fusion. filterpy's KalmanFilter
+holds the error covariance and performs the (Joseph-form) measurement updates.
+"""
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from scipy.spatial.transform import Rotation
+
+from coax_model.frames import Home, geodetic_to_ned, wrap_pi
+from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
+
+from autopilot.flight.estimator import kernels
+from autopilot.flight.estimator.alignment import Aligner, Alignment
+from autopilot.flight.estimator.config import EkfConfig, chi2_threshold
+from autopilot.flight.estimator.kernels import N_ERROR, N_NOMINAL
+from autopilot.flight.estimator.status import EkfHealth, Estimate, Innovation, SensorHealth, SensorStatus
+
+_MAX_IMU_RATE_HZ = 2000.0  # sizes the IMU ring buffer
+
+
+class _ImuBuffer:
+    """Preallocated ring buffer of IMU samples (time s, gyro rad/s, accel m/s^2, interval s)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.t = np.zeros(capacity)
+        self.gyro = np.zeros((capacity, 3))
+        self.accel = np.zeros((capacity, 3))
+        self.dt = np.zeros(capacity)
+        self.start = 0
+        self.count = 0
+
+    def push(self, imu: ImuSample, dt: float) -> int:
+        cap = self.dt.shape[0]
+        if self.count == cap:
+            raise OverflowError("IMU buffer full: IMU rate above _MAX_IMU_RATE_HZ")
+        i = (self.start + self.count) % cap
+        self.t[i], self.dt[i] = imu.t, dt
+        self.gyro[i] = imu.gyro_frd
+        self.accel[i] = imu.accel_frd
+        self.count += 1
+        return i
+
+    def pop(self) -> int:
+        i = self.start
+        self.start = (i + 1) % self.dt.shape[0]
+        self.count -= 1
+        return i
+
+
+@dataclass
+class _Record:
+    """Mutable counters of one sensor."""
+    timeout_s: float
+    last_t: float = math.nan
+    fused: int = 0
+    rejected: int = 0
+    last_rejected: bool = False
+
+    def count(self, accepted: bool) -> None:
+        self.fused += accepted
+        self.rejected += not accepted
+        self.last_rejected = not accepted
+
+    def status(self, t_now: float) -> SensorStatus:
+        if not t_now - self.last_t <= self.timeout_s:  # also when nothing arrived yet (nan)
+            health = SensorHealth.TIMED_OUT
+        else:
+            health = SensorHealth.REJECTED if self.last_rejected else SensorHealth.OK
+        return SensorStatus(health, self.last_t, self.fused, self.rejected)
+
+
+def _inverse(S: np.ndarray) -> np.ndarray:
+    """Inverse of an innovation covariance (filterpy's `inv` hook), direct for scalars."""
+    return 1.0 / S if S.shape[0] == 1 else np.linalg.inv(S)
+
+
+def _selector(rows: int, first_column: int) -> np.ndarray:
+    """(rows, 16) measurement matrix picking error-state entries first_column.. first_column+rows."""
+    H = np.zeros((rows, N_ERROR))
+    H[:, first_column:first_column + rows] = np.eye(rows)
+    return H
+
+
+class Ekf:
+    """Error-state EKF. Feed samples in time order through `handle` (or the typed methods).
+
+    Args:
+        config: noise assumptions, delays, gates, timeouts.
+        home: origin of the NED frame (GPS fixes are converted about it).
+    """
+
+    def __init__(self, config: EkfConfig | None = None, home: Home | None = None) -> None:
+        self.config = config = config or EkfConfig()
+        self.home = home or Home()
+        self._psd = config.process_noise_psd()
+        self._g = config.gravity_mps2
+        self._kf = KalmanFilter(dim_x=N_ERROR, dim_z=1)
+        self._kf.inv = _inverse
+        self._x = np.full(N_NOMINAL, np.nan)  # nominal state at the fusion horizon
+        self._x_out = np.full(N_NOMINAL, np.nan)  # nominal state at the newest IMU sample
+        self._buf = _ImuBuffer(int(math.ceil(config.horizon_s * _MAX_IMU_RATE_HZ)) + 16)
+        self._pending: list[tuple[float, int, Callable[..., None], tuple]] = []
+        self._seq = itertools.count()
+        self._aligner: Aligner | None = Aligner(config)
+        self._t = math.nan  # newest IMU time, s
+        self._t_d = math.nan  # fusion horizon time, s
+        self._dt = 0.0  # latest IMU interval, s
+        self._gyro = np.full(3, np.nan)
+        self._baro_ref = math.nan
+        self._dirty = False
+        self._records = {"gps": _Record(config.gps_timeout_s), "baro": _Record(config.baro_timeout_s),
+                         "mag": _Record(config.mag_timeout_s)}
+        self._innovations: dict[str, Innovation] = {}
+        self._threshold = {"gps_pos": chi2_threshold(config.gps_pos_gate, 2),
+                           "gps_vel": chi2_threshold(config.gps_vel_gate, 3),
+                           "baro": chi2_threshold(config.baro_gate, 1),
+                           "mag": chi2_threshold(config.mag_gate, 1)}
+        self._H_pos, self._H_vel = _selector(2, 0), _selector(3, 3)
+        self._H_baro = np.zeros((1, N_ERROR))
+        self._H_baro[0, 2], self._H_baro[0, 15] = -1.0, 1.0  # baro reads -z + offset
+        self._H_mag = np.zeros((1, N_ERROR))
+        tan_i, decl = math.tan(config.mag_inclination_rad), config.mag_declination_rad
+        self._H_mag[0, 6:9] = tan_i * math.cos(decl), tan_i * math.sin(decl), -1.0
+        self._R_vel = np.eye(3) * config.gps_vel_std_mps ** 2
+        self._R_baro = np.array([[config.baro_std_m ** 2]])
+        self._zero_dx = np.zeros((N_ERROR, 1))  # filterpy's x: the error state, zero between updates
+        self._handlers: dict[type, Callable] = {ImuSample: self.predict, GpsSample: self.fuse_gps,
+                                                BaroSample: self.fuse_baro, MagSample: self.fuse_mag}
+
+    # ------------------------------------------------------------------ inputs
+
+    def handle(self, sample: ImuSample | GpsSample | BaroSample | MagSample | ServoSample) -> None:
+        """Dispatch a sample by type (servo encoder samples are ignored); in delivery-time order."""
+        handler = self._handlers.get(type(sample))
+        if handler is None:
+            if isinstance(sample, ServoSample):
+                return
+            raise TypeError(f"the EKF does not use {type(sample).__name__}")
+        handler(sample)
+
+    def predict(self, imu: ImuSample) -> None:
+        """Advance the filter with one IMU sample (aligning first, while on the ground at rest)."""
+        if self._aligner is not None:
+            self._aligner.add_imu(imu)
+            if self._aligner.ready:
+                self._start(self._aligner.solve())
+            return
+        dt = imu.t - self._t
+        if not dt > 0.0:
+            return
+        self._t, self._dt, self._gyro = imu.t, dt, imu.gyro_frd
+        buf = self._buf
+        i = buf.push(imu, dt)
+        kernels.propagate(self._x_out, buf.gyro[i], buf.accel[i], dt, self._g)
+        horizon = imu.t - self.config.horizon_s + 1e-9
+        while buf.count and buf.t[buf.start] <= horizon:
+            self._fuse_due()
+            j = buf.pop()
+            kernels.predict(self._x, self._kf.P, buf.gyro[j], buf.accel[j], buf.dt[j], self._g, self._psd)
+            self._t_d = buf.t[j]
+        self._fuse_due()
+        self._refresh_output()
+
+    def fuse_gps(self, gps: GpsSample) -> None:
+        """Queue a GPS fix (valid at gps.t - gps_delay_s): north/east position and NED velocity.
+
+        GPS height is not fused: the baro is the height reference (as PX4's EKF2_HGT_REF = baro).
+        Fixes below 3D are ignored.
+        """
+        if gps.fix_type < 3:
+            return
+        cfg = self.config
+        pos_ne = geodetic_to_ned(gps.lat_deg, gps.lon_deg, gps.alt_m, self.home)[0:2]
+        std_h = max(cfg.gps_pos_h_std_m, gps.eph_m)
+        self._records["gps"].last_t = gps.t
+        if self._aligner is not None:
+            self._aligner.add_gps(pos_ne, std_h)
+            return
+        self._queue(gps.t - cfg.gps_delay_s, self._fuse_gps_now, pos_ne, np.asarray(gps.vel_ned, float),
+                    np.eye(2) * std_h ** 2)
+
+    def fuse_baro(self, baro: BaroSample) -> None:
+        """Queue a baro height: pressure altitude relative to the reference captured at alignment."""
+        self._records["baro"].last_t = baro.t
+        if self._aligner is not None:
+            self._aligner.add_baro(baro.pressure_alt_m)
+            return
+        self._queue(baro.t - self.config.baro_delay_s, self._fuse_baro_now, baro.pressure_alt_m - self._baro_ref)
+
+    def fuse_mag(self, mag: MagSample) -> None:
+        """Queue a magnetometer sample, fused as a heading."""
+        field = np.asarray(mag.field_frd_gauss, float)
+        self._records["mag"].last_t = mag.t
+        if self._aligner is not None:
+            self._aligner.add_mag(field)
+            return
+        self._queue(mag.t - self.config.mag_delay_s, self._fuse_mag_now, field)
+
+    # ------------------------------------------------------------------ outputs
+
+    @property
+    def aligned(self) -> bool:
+        return self._aligner is None
+
+    @property
+    def health(self) -> EkfHealth:
+        t_now = self._t if self.aligned else self._aligner.t
+        return EkfHealth(self.aligned, *(self._records[k].status(t_now) for k in ("gps", "baro", "mag")))
+
+    def output_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x, gyro): the nominal state (17,) at the newest IMU time (layout in ``kernels``) and
+        that sample's gyro reading (FRD, rad/s); views, read only. The cheap per-step read
+        (``estimate`` builds the full record)."""
+        return self._x_out, self._gyro
+
+    @property
+    def estimate(self) -> Estimate:
+        x = self._x_out.copy()
+        cov = np.diag(self._kf.P).copy() if self.aligned else np.full(N_ERROR, np.nan)
+        return Estimate(t=self._t, pos_ned=x[0:3], vel_ned=x[3:6], quat_ned_frd=x[6:10],
+                        gyro_bias_frd=x[10:13], accel_bias_frd=x[13:16], omega_frd=self._gyro - x[10:13],
+                        baro_offset_m=float(x[16]), cov_diag=cov, innovations=dict(self._innovations),
+                        health=self.health)
+
+    def nees(self, true_pos_ned: np.ndarray, true_vel_ned: np.ndarray, true_quat: np.ndarray) -> float:
+        """9-dim NEES of (position, velocity, attitude) at the newest IMU time.
+
+        Attitude error is the NED rotation vector of R_true R_est^T; the covariance is the filter's
+        (at the fusion horizon, which lags by EkfConfig.horizon_s).
+        """
+        x = self._x_out
+        q_err = Rotation.from_quat(true_quat, scalar_first=True) * Rotation.from_quat(x[6:10], scalar_first=True).inv()
+        err = np.concatenate([true_pos_ned - x[0:3], true_vel_ned - x[3:6], q_err.as_rotvec()])
+        return float(err @ np.linalg.solve(self._kf.P[:9, :9], err))
+
+    # ------------------------------------------------------------------ internals
+
+    def _start(self, a: Alignment) -> None:
+        self._aligner = None
+        self._x[:] = a.x
+        self._x_out[:] = a.x
+        self._kf.P = a.P
+        self._t = self._t_d = a.t
+        self._dt = a.dt
+        self._baro_ref = a.baro_ref_m
+
+    def _queue(self, t_valid: float, fuse: Callable[..., None], *args) -> None:
+        heapq.heappush(self._pending, (t_valid, next(self._seq), fuse, args))
+        self._fuse_due()
+        self._refresh_output()
+
+    def _fuse_due(self) -> None:
+        """Fuse the queued measurements whose valid time is nearest the horizon state (or older)."""
+        limit = self._t_d + 0.5 * self._dt
+        while self._pending and self._pending[0][0] <= limit:
+            t_valid, _, fuse, args = heapq.heappop(self._pending)
+            if t_valid >= self._t_d - self._dt:  # older ones predate the filter: dropped
+                fuse(t_valid, *args)
+
+    def _refresh_output(self) -> None:
+        if self._dirty:
+            b = self._buf
+            kernels.reintegrate(self._x_out, self._x, b.gyro, b.accel, b.dt, b.start, b.count, self._g)
+            self._dirty = False
+
+    def _update(self, name: str, t_valid: float, y: np.ndarray, H: np.ndarray, R: np.ndarray) -> bool:
+        """Gate and fuse one measurement with innovation y (k,) = measured - predicted; True if fused."""
+        kf = self._kf
+        prior = kf.P
+        kf.update(y.reshape(-1, 1), R, H)
+        ratio = kf.mahalanobis ** 2 / self._threshold[name]
+        self._innovations[name] = Innovation(t_valid, y, kf.S.diagonal().copy(), ratio)
+        if ratio > 1.0:
+            kf.P = prior
+        else:
+            kernels.inject(self._x, kf.x.ravel())
+            self._dirty = True
+        kf.x = self._zero_dx
+        return ratio <= 1.0
+
+    def _fuse_gps_now(self, t_valid: float, pos_ne: np.ndarray, vel: np.ndarray, R_pos: np.ndarray) -> None:
+        ok_pos = self._update("gps_pos", t_valid, pos_ne - self._x[0:2], self._H_pos, R_pos)
+        ok_vel = self._update("gps_vel", t_valid, vel - self._x[3:6], self._H_vel, self._R_vel)
+        self._records["gps"].count(ok_pos and ok_vel)
+
+    def _fuse_baro_now(self, t_valid: float, height: float) -> None:
+        y = np.array([height - (self._x[16] - self._x[2])])
+        self._records["baro"].count(self._update("baro", t_valid, y, self._H_baro, self._R_baro))
+
+    def _fuse_mag_now(self, t_valid: float, field_frd: np.ndarray) -> None:
+        """Heading of the field rotated into NED with the full estimated attitude.
+
+        With R_true = Exp(dtheta) R_est the innovation is tan(I) (cos D dtheta_n + sin D dtheta_e)
+        - dtheta_d (I inclination, D declination): the tilt terms carry the error a tilt error leaks
+        into the measured heading. H uses the configured field direction, not the noisy sample,
+        whose noise would otherwise rotate H against the near-singular tilt/accel-bias covariance.
+        """
+        m = kernels.rotation(self._x[6:10]) @ field_frd
+        y = np.array([wrap_pi(math.atan2(m[1], m[0]) - self.config.mag_declination_rad)])
+        R = np.array([[self.config.mag_std_gauss ** 2 / (m[0] ** 2 + m[1] ** 2)]])
+        self._records["mag"].count(self._update("mag", t_valid, y, self._H_mag, R))

@@ -1,0 +1,134 @@
+"""Numba kernels of the EKF hot path: nominal-state propagation, covariance prediction, injection.
+
+Nominal state x (17,), NED local frame / FRD body:
+    0:3 position (m), 3:6 velocity (m/s), 6:10 attitude quaternion [w, x, y, z] (FRD -> NED),
+    10:13 gyro bias (rad/s, FRD), 13:16 accel bias (m/s^2, FRD), 16 baro offset (m).
+Error state (16,): true = nominal (+) error:
+    0:3 dp, 3:6 dv, 6:9 dtheta (NED, R_true = Exp(dtheta) R_est), 9:12 dbg, 12:15 dba, 15 dbaro.
+
+The quaternion -> rotation map is coax_model.frames.R_from_unit_quat (compiled there). Compiled
+with the project's ``jit`` (``COAX_NO_JIT=1`` runs them as plain Python).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from coax_model.jit import jit
+from coax_model.frames import R_from_unit_quat
+
+N_NOMINAL = 17
+N_ERROR = 16
+
+
+rotation = R_from_unit_quat  # (3, 3) rotation FRD -> NED of a unit quaternion [w, x, y, z]
+
+
+@jit
+def _rotate_quat(q: np.ndarray, rx: float, ry: float, rz: float, left: bool) -> None:
+    """q <- Exp(r) * q (left, r in NED) or q * Exp(r) (right, r in FRD), renormalised; r in rad."""
+    a2 = rx * rx + ry * ry + rz * rz
+    if a2 < 1e-12:
+        c, s = 1.0 - a2 / 8.0, 0.5 - a2 / 48.0
+    else:
+        a = math.sqrt(a2)
+        c, s = math.cos(0.5 * a), math.sin(0.5 * a) / a
+    ew, ex, ey, ez = c, s * rx, s * ry, s * rz
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    if left:
+        aw, ax, ay, az, bw, bx, by, bz = ew, ex, ey, ez, qw, qx, qy, qz
+    else:
+        aw, ax, ay, az, bw, bx, by, bz = qw, qx, qy, qz, ew, ex, ey, ez
+    w = aw * bw - ax * bx - ay * by - az * bz
+    x = aw * bx + bw * ax + ay * bz - az * by
+    y = aw * by + bw * ay + az * bx - ax * bz
+    z = aw * bz + bw * az + ax * by - ay * bx
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    q[0], q[1], q[2], q[3] = w / n, x / n, y / n, z / n
+
+
+@jit
+def propagate(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: float):
+    """Advance the nominal state x in place over dt (s) with one IMU sample (FRD rad/s, m/s^2).
+
+    Returns (R, f_ned): the attitude and the bias-corrected specific force in NED (m/s^2) at the
+    start of the step, which the covariance prediction linearises about.
+    """
+    R = rotation(x[6:10])
+    f = np.empty(3)
+    for i in range(3):
+        f[i] = (R[i, 0] * (accel[0] - x[13]) + R[i, 1] * (accel[1] - x[14])
+                + R[i, 2] * (accel[2] - x[15]))
+    for i in range(3):
+        a = f[i] + (g if i == 2 else 0.0)
+        x[i] += x[3 + i] * dt + 0.5 * a * dt * dt
+        x[3 + i] += a * dt
+    _rotate_quat(x[6:10], (gyro[0] - x[10]) * dt, (gyro[1] - x[11]) * dt, (gyro[2] - x[12]) * dt, False)
+    return R, f
+
+
+@jit
+def predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: float,
+            psd: np.ndarray) -> None:
+    """One EKF prediction in place: x <- f(x, imu), P <- F P F^T + Q with F = I + A dt.
+
+    A is sparse (dp/dv = I, dv/dtheta = -[f_ned x], dv/dba = -R, dtheta/dbg = -R), so F P F^T is
+    applied as in-place row then column operations, ordered so each reads rows/columns not yet
+    changed. Q = diag(psd) dt (psd: (16,) from EkfConfig.process_noise_psd).
+    """
+    R, f = propagate(x, gyro, accel, dt, g)
+    S = np.array([[0.0, -f[2], f[1]], [f[2], 0.0, -f[0]], [-f[1], f[0], 0.0]])
+    n = P.shape[0]
+    for j in range(n):  # rows: P <- F P
+        for i in range(3):
+            P[i, j] += dt * P[3 + i, j]
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += S[i, k] * P[6 + k, j] + R[i, k] * P[12 + k, j]
+            P[3 + i, j] -= dt * acc
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += R[i, k] * P[9 + k, j]
+            P[6 + i, j] -= dt * acc
+    for j in range(n):  # columns: P <- P F^T
+        for i in range(3):
+            P[j, i] += dt * P[j, 3 + i]
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += S[i, k] * P[j, 6 + k] + R[i, k] * P[j, 12 + k]
+            P[j, 3 + i] -= dt * acc
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += R[i, k] * P[j, 9 + k]
+            P[j, 6 + i] -= dt * acc
+    for i in range(n):
+        P[i, i] += psd[i] * dt
+        for j in range(i + 1, n):
+            s = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = s
+            P[j, i] = s
+
+
+@jit
+def reintegrate(x_out: np.ndarray, x_src: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
+                dts: np.ndarray, start: int, count: int, g: float) -> None:
+    """x_out <- x_src propagated through count samples of a ring buffer ((cap, 3) arrays) from start."""
+    x_out[:] = x_src
+    cap = dts.shape[0]
+    for k in range(count):
+        i = (start + k) % cap
+        propagate(x_out, gyro[i], accel[i], dts[i], g)
+
+
+@jit
+def inject(x: np.ndarray, dx: np.ndarray) -> None:
+    """Apply an error-state correction dx (16,) to the nominal state x (17,) in place."""
+    for i in range(6):
+        x[i] += dx[i]
+    _rotate_quat(x[6:10], dx[6], dx[7], dx[8], True)
+    for i in range(7):
+        x[10 + i] += dx[9 + i]

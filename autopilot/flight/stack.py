@@ -1,0 +1,146 @@
+"""The flight stack core: estimator + commander + navigator + controller, stepped at the
+controller rate.
+
+No sockets, no clocks: the in-process runner and the MAVLink adapter both feed it (sensor
+samples with ``handle``, or the true state with ``set_truth``) and call ``step`` with the
+simulation time. States are in the paper's frames (q, qd as in ``coax_model.derive``).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from autopilot.commander.arming import Commander, CommanderConfig, Phase
+from autopilot.flight.control.design import ControllerConfig
+from autopilot.flight.control.lqr import LqrController
+from autopilot.flight.setpoints import Navigator
+from autopilot.flight.trajectories import FlatOutput, Segment, Takeoff, Trajectory
+from autopilot.flight.state_estimate import EkfStateSource
+from coax_model.airframe import Airframe
+from coax_model.dynamics import hover_input
+from coax_model.frames import Home
+
+ESTIMATORS = ("truth", "ekf")
+INTEGRATE_ABOVE_M = 0.2  # the integrator runs only this far above the ground (no windup on it)
+IDLE_SPEED_FRAC = 0.3  # armed on the ground before takeoff: rotors idle at this fraction of hover
+TRANSFER_MIN_M = 1e-6  # a path starting farther than this from the plan's rest gets a transfer leg
+TRANSFER_SPEED, TRANSFER_ACCEL = 0.5, 0.5  # m/s, m/s^2
+HOLD_GAINS = (1.0, 0.05)  # armed on the ground: servos hold centre, tau = -kp angle - kd rate (N m/rad, N m s/rad)
+
+
+class FlightStack:
+    """One vehicle's flight logic. Commands are [tau_p, tau_r, w1, w2] (N m, N m, rad/s)."""
+
+    def __init__(self, airframe: Airframe, controller: ControllerConfig = ControllerConfig(),
+                 commander: CommanderConfig = CommanderConfig(), estimator: str = "truth",
+                 home: Home = Home()):
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
+        self.airframe = airframe
+        self.controller = LqrController(airframe, controller)
+        d = self.controller.design
+        self.estimator = EkfStateSource(airframe, d.A, d.B, home) if estimator == "ekf" else None
+        self.commander = Commander(airframe.rest_height, commander)
+        self.navigator = Navigator(dt=self.controller.dt)
+        self._w_hover = hover_input(airframe)[2]
+        self.q = np.zeros(8)
+        self.qd = np.zeros(8)
+        self.t = 0.0
+        self.reference: FlatOutput | None = None  # the reference of the last step
+
+    @property
+    def phase(self) -> Phase:
+        return self.commander.phase
+
+    def set_truth(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """The true state (``--estimator truth``)."""
+        self.q, self.qd = q, qd
+
+    def handle(self, sample) -> None:
+        """A sensor sample (``--estimator ekf``)."""
+        self.estimator.handle(sample)
+
+    @property
+    def on_ground(self) -> bool:
+        """The land detector on the current estimate."""
+        return self.commander.on_ground(self.q[2], float(np.linalg.norm(self.qd[:3])))
+
+    def arm(self, t: float, force: bool = False) -> tuple[bool, str]:
+        """Arm if the estimator is ready and (unless forced) the vehicle is on the ground. A
+        forced arm in the air flies at once, holding the estimated position."""
+        if self.estimator is not None:
+            if not self.estimator.ready:
+                return False, "estimator not ready (aligning or a sensor unhealthy)"
+            self.q, self.qd = self.estimator.state()
+        if self.commander.armed:
+            return True, "already armed"
+        on_ground = self.on_ground
+        ok, why = self.commander.arm(t, on_ground or force)
+        if ok:
+            self.controller.reset()
+            self.navigator.hold(t, self.q[:3].copy(), float(self.q[5]))
+            if not on_ground:
+                self.commander.takeoff()
+        return ok, why
+
+    def takeoff(self, t: float, height: float, climb_speed: float = 0.5, yaw: float | None = None) -> bool:
+        """Climb from where the vehicle stands to ``height`` (m) above it, turning to ``yaw``
+        (rad, default: the current heading) on the way."""
+        if not self.commander.takeoff():
+            return False
+        here = self.q[:3].copy()
+        yaw0 = float(self.q[5])
+        self.navigator.truncate(t)
+        self.navigator.append(t, Takeoff(here, height, climb_speed, yaw0, t0=t) if yaw is None else
+                              Segment(here, here + [0.0, 0.0, height], t, climb_speed, 0.5, yaw0, yaw))
+        return True
+
+    def follow(self, t_from: float, traj: Trajectory) -> None:
+        """Fly ``traj`` from ``t_from`` on. If it does not start where the plan rests (the
+        takeoff began at the estimated position), a smooth transfer leg joins the two first, so
+        the reference never steps; ``traj`` should hold its start until the transfer is over."""
+        here, start = self.navigator.reference(t_from), traj.update(t_from)
+        if np.linalg.norm(start.pos - here.pos) > TRANSFER_MIN_M or abs(start.yaw - here.yaw) > 1e-6:
+            seg = Segment(here.pos, start.pos, t_from, TRANSFER_SPEED, TRANSFER_ACCEL, here.yaw, start.yaw)
+            self.navigator.append(t_from, seg)
+            t_from = seg.t_end
+        self.navigator.append(t_from, traj)
+
+    def land(self, t: float, speed: float | None = None) -> bool:
+        """Stop, then descend at speed (m/s; default the commander's) until the land detector
+        fires and the commander disarms."""
+        if not self.commander.land():
+            return False
+        speed = self.commander.config.land_speed if speed is None else speed
+        self.navigator.land(t, self.airframe.rest_height - 0.1, speed)
+        return True
+
+    def step(self, t: float) -> np.ndarray:
+        """Command for the sample period starting at t, from the current state estimate."""
+        self.t = t
+        if self.estimator is not None and self.estimator.ekf.aligned:
+            self.q, self.qd = self.estimator.state()
+        q, qd = self.q, self.qd
+        if not self.commander.armed:
+            self.reference = None
+            return self._commanded(np.zeros(4))
+        ref = self.reference = self.navigator.reference(t)
+        if self.commander.phase is Phase.ARMED:  # idle on the ground: no fight with the ground contact
+            kp, kd = HOLD_GAINS
+            w_idle = IDLE_SPEED_FRAC * self._w_hover
+            u = np.array([-kp * q[6] - kd * qd[6], -kp * q[7] - kd * qd[7], w_idle, w_idle])
+            self.controller.reset(np.full(2, w_idle))
+            self.commander.update(t, q[2], float(np.linalg.norm(qd[:3])))  # the preflight auto-disarm
+            return self._commanded(np.clip(u, self.controller.u_min, self.controller.u_max))
+        integrate = (self.commander.phase is Phase.FLYING
+                     and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)
+        u = self.controller.update(q, qd, ref, integrate)
+        self.commander.update(t, q[2], float(np.linalg.norm(qd[:3])))
+        if self.commander.touched_down or not self.commander.armed:
+            u[:] = 0.0  # spool down on the ground until the auto-disarm
+        return self._commanded(u)
+
+    def _commanded(self, u: np.ndarray) -> np.ndarray:
+        """Tell the hinge observer which servo torques act until the next step."""
+        if self.estimator is not None:
+            self.estimator.torques = u[:2].copy()
+        return u

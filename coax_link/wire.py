@@ -1,0 +1,588 @@
+"""The codec of the simulator link (PX4's simulator protocol, docs/protocol.md): the ONE place
+where samples and commands become MAVLink message fields and back. Both processes import it.
+
+Pure functions over pymavlink message objects; no sockets, no clock. Per message:
+
+- ``encode_*(...) -> message``: fields exactly as PX4's ``simulator_mavlink`` reads them. Float
+  fields are already rounded to float32, so packing them is exact and a message object equals
+  what the peer's parser rebuilds from the bytes.
+- ``decode_*(message) -> sample``: the receiving side (a parsed message in, our types out).
+- ``quantize_*(x) = decode(encode(x))`` without bytes: what crossing the wire does to a value
+  (float32 for HIL_SENSOR floats and normalised controls, integers for HIL_GPS). An in-process
+  run that passes its samples through :func:`quantize_samples` and its commands through
+  :func:`quantize_command` sees bit-identical values to a split run
+  (tests/coax_link/test_wire.py proves it against real packed-and-parsed messages).
+
+Framing of one sensor step (sim -> autopilot), see :func:`encode_step`: optional
+HIL_STATE_QUATERNION (ground truth), optional HIL_GPS, optional DEBUG_VECT "SERVO_ENC" (hinge
+encoders), then HIL_SENSOR id 0, which closes the step and carries the clock. The autopilot
+answers each HIL_SENSOR with one HIL_ACTUATOR_CONTROLS stamped with the same time_usec.
+
+Frames and units on the wire: body FRD, NED, WGS84 (coax_model.frames); our samples already
+use them (coax_model.samples). Times are simulation time: time_usec = round(t * 1e6).
+"""
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from coax_link import fastcodec
+from coax_model import frames
+from coax_model.frames import Home
+from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
+
+# --- identities and constants ------------------------------------------------------------
+SIM_SYSTEM_ID = 1  # the simulator's MAVLink ids (Gazebo-classic's: 1 / 200)
+SIM_COMPONENT_ID = 200
+AUTOPILOT_COMPONENT_ID = 1  # PX4 / ours: MAV_COMP_ID_AUTOPILOT1; the system id is 1 + instance
+TCP_BASE_PORT = 4560  # the simulator listens on 4560 + instance
+UDP_DEFAULT_PORT = 14560  # PX4's default simulator UDP port (the autopilot binds it)
+
+MSG_HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT  # 0
+MSG_COMMAND_LONG = mavlink.MAVLINK_MSG_ID_COMMAND_LONG  # 76
+MSG_COMMAND_ACK = mavlink.MAVLINK_MSG_ID_COMMAND_ACK  # 77
+MSG_HIL_ACTUATOR_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS  # 93
+MSG_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
+MSG_HIL_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS  # 113
+MSG_HIL_STATE_QUATERNION = mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # 115
+MSG_DEBUG_VECT = mavlink.MAVLINK_MSG_ID_DEBUG_VECT  # 250
+CMD_SET_MESSAGE_INTERVAL = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
+
+# HIL_SENSOR fields_updated: PX4 takes a sensor only when its whole group is set.
+FIELDS_ACCEL = 1 | 2 | 4  # 7
+FIELDS_GYRO = 8 | 16 | 32  # 56
+FIELDS_MAG = 64 | 128 | 256  # 448
+FIELDS_BARO = 512 | 2048 | 4096  # 6656: abs_pressure, pressure_alt, temperature
+FIELDS_DIFF_PRESSURE = 1024
+
+# HIL_ACTUATOR_CONTROLS
+MODE_CUSTOM = 1  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED (PX4 always sets it)
+MODE_ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
+FLAG_LOCKSTEP = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+N_CONTROLS = 16
+# channels of controls[]: rotor speeds in [0, 1] of w_max, servo torques in [-1, 1] of tau_max
+CH_ROTOR1, CH_ROTOR2, CH_TAU_P, CH_TAU_R = 0, 1, 2, 3
+
+SERVO_ENCODER_NAME = "SERVO_ENC"  # DEBUG_VECT.name of the hinge-encoder message
+
+GPS_UNKNOWN_U16 = 65535  # UINT16_MAX: eph/epv/cog unknown
+
+_INT16 = (-32768, 32767)
+
+
+class WireError(ValueError):
+    """A message the simulator link must reject (e.g. NaN actuator controls)."""
+
+
+# --- MAVLink framing helpers (encoder instance without a file) ------------------------------
+def new_mavlink(src_system: int, src_component: int, fast: bool = False) -> mavlink.MAVLink:
+    """A MAVLink 2 encoder/parser without a file: ``pack(mav, msg)`` to encode,
+    ``mav.parse_buffer(data)`` on whole received buffers (never byte by byte). Bad bytes
+    come back as ``MAVLink_bad_data`` items instead of raising (robust parsing). ``fast``:
+    the per-step messages are parsed by ``fastcodec`` (FastMessage tuples, same fields)."""
+    cls = fastcodec.FastMAVLink if fast else mavlink.MAVLink
+    mav = cls(None, srcSystem=src_system, srcComponent=src_component)
+    mav.robust_parsing = True
+    return mav
+
+
+def pack(mav: mavlink.MAVLink, msg) -> bytes:
+    """The bytes of ``msg`` from ``mav`` (sequence number advanced as ``MAVLink.send`` does)."""
+    buf = msg.pack(mav)
+    mav.seq = (mav.seq + 1) & 255
+    return buf
+
+
+# --- scalar helpers ------------------------------------------------------------------------
+def time_usec(t: float) -> int:
+    """Simulation time (s) as MAVLink time_usec."""
+    return int(round(t * 1e6))
+
+
+def _t(usec: int) -> float:
+    return usec / 1e6
+
+
+def _f32(x: float) -> float:
+    """x rounded to float32, as a Python float (what packing and unpacking a float field does)."""
+    return float(np.float32(x))
+
+
+_F32x2 = struct.Struct("<2f")
+_F32x4 = struct.Struct("<4f")
+_F32x7 = struct.Struct("<7f")
+_F32x12 = struct.Struct("<12f")
+
+
+def _f32s(st: struct.Struct, *v: float) -> tuple:
+    """Floats rounded to float32 (round to nearest even, as packing does); beyond float32's
+    range they become +-inf (struct would raise)."""
+    try:
+        return st.unpack(st.pack(*v))
+    except OverflowError:
+        with np.errstate(over="ignore"):
+            return tuple(np.array(v, dtype=np.float64).astype(np.float32).tolist())
+
+
+def _f32_array(v) -> np.ndarray:
+    return np.asarray(v, dtype=np.float64).astype(np.float32).astype(np.float64)
+
+
+def _clip_int(x: float, lo: int, hi: int) -> int:
+    return min(max(int(round(x)), lo), hi)
+
+
+# --- HIL_SENSOR (#107): IMU every step, mag and baro when due --------------------------------
+def encode_hil_sensor(imu: ImuSample, mag: MagSample | None = None,
+                      baro: BaroSample | None = None) -> mavlink.MAVLink_hil_sensor_message:
+    return mavlink.MAVLink_hil_sensor_message(*_hil_sensor_fields(imu, mag, baro))
+
+
+def _hil_sensor_fields(imu: ImuSample, mag: MagSample | None, baro: BaroSample | None) -> tuple:
+    """HIL_SENSOR id 0 for one sensor tick: accel (m/s^2, specific force) and gyro (rad/s) in
+    body FRD; mag (gauss, FRD) and baro (abs_pressure hPa, pressure_alt m, temperature degC)
+    only when given, with their whole fields_updated groups (ACCEL 7 | GYRO 56, MAG 448,
+    BARO 6656). Fields of sensors not updated are 0. All samples must share the tick's time.
+    """
+    usec = time_usec(imu.t)
+    fields = FIELDS_ACCEL | FIELDS_GYRO
+    v = imu.accel_frd.tolist() + imu.gyro_frd.tolist()
+    if mag is not None:
+        if time_usec(mag.t) != usec:
+            raise ValueError(f"mag sample at t = {mag.t} s in the HIL_SENSOR of t = {imu.t} s")
+        v += mag.field_frd_gauss.tolist()
+        fields |= FIELDS_MAG
+    else:
+        v += (0.0, 0.0, 0.0)
+    if baro is not None:
+        if time_usec(baro.t) != usec:
+            raise ValueError(f"baro sample at t = {baro.t} s in the HIL_SENSOR of t = {imu.t} s")
+        v += (baro.pressure_pa / 100.0, baro.pressure_alt_m, baro.temperature_c)
+        fields |= FIELDS_BARO
+    else:
+        v += (0.0, 0.0, 0.0)
+    v = _f32s(_F32x12, *v)
+    return (usec, *v[:10], 0.0, v[10], v[11], fields, 0)
+
+
+def decode_hil_sensor(msg) -> list:
+    """The samples of one HIL_SENSOR in SensorSuite order: ImuSample, then BaroSample and
+    MagSample if their whole groups are set (a partial group is ignored, as PX4 does)."""
+    t = _t(msg.time_usec)
+    f = msg.fields_updated
+    out = []
+    if f & FIELDS_ACCEL == FIELDS_ACCEL and f & FIELDS_GYRO == FIELDS_GYRO:
+        out.append(ImuSample(t, np.array([msg.xacc, msg.yacc, msg.zacc]),
+                             np.array([msg.xgyro, msg.ygyro, msg.zgyro])))
+    if f & FIELDS_BARO == FIELDS_BARO:
+        out.append(BaroSample(t, msg.abs_pressure * 100.0, msg.temperature, msg.pressure_alt))
+    if f & FIELDS_MAG == FIELDS_MAG:
+        out.append(MagSample(t, np.array([msg.xmag, msg.ymag, msg.zmag])))
+    return out
+
+
+def quantize_imu(s: ImuSample) -> ImuSample:
+    return ImuSample(_t(time_usec(s.t)), _f32_array(s.accel_frd), _f32_array(s.gyro_frd))
+
+
+def quantize_mag(s: MagSample) -> MagSample:
+    return MagSample(_t(time_usec(s.t)), _f32_array(s.field_frd_gauss))
+
+
+def quantize_baro(s: BaroSample) -> BaroSample:
+    return BaroSample(_t(time_usec(s.t)), _f32(s.pressure_pa / 100.0) * 100.0, _f32(s.temperature_c),
+                      _f32(s.pressure_alt_m))
+
+
+# --- HIL_GPS (#113) --------------------------------------------------------------------------
+def _u16_cm(x_m: float) -> int:
+    if not math.isfinite(x_m):
+        return GPS_UNKNOWN_U16
+    return _clip_int(x_m * 100.0, 0, GPS_UNKNOWN_U16 - 1)
+
+
+def encode_hil_gps(s: GpsSample) -> mavlink.MAVLink_hil_gps_message:
+    return mavlink.MAVLink_hil_gps_message(*_hil_gps_fields(s))
+
+
+def _hil_gps_fields(s: GpsSample) -> tuple:
+    """HIL_GPS as PX4 reads it: lat/lon degE7, alt mm (AMSL), eph/epv cm (PX4 reads them as
+    cm, the spec says DOP x 100), vel (ground speed) cm/s, vn/ve/vd cm/s NED, cog cdeg
+    [0, 36000) or 65535 when not moving, fix_type, satellites_visible; time_usec = the
+    delivery time (sim time; Gazebo sends UTC here, PX4 only logs it). id 0, yaw 0 (none)."""
+    v = s.vel_ned
+    vn, ve, vd = (_clip_int(x * 100.0, *_INT16) for x in (v[0], v[1], v[2]))
+    speed = _clip_int(math.hypot(v[0], v[1]) * 100.0, 0, GPS_UNKNOWN_U16 - 1)
+    cog = GPS_UNKNOWN_U16 if speed == 0 else int(round(math.degrees(math.atan2(v[1], v[0])) * 100.0)) % 36000
+    return (time_usec(s.t), int(s.fix_type), int(round(s.lat_deg * 1e7)), int(round(s.lon_deg * 1e7)),
+            int(round(s.alt_m * 1000.0)), _u16_cm(s.eph_m), _u16_cm(s.epv_m), speed, vn, ve, vd, cog,
+            min(int(s.satellites), 255), 0, 0)
+
+
+def decode_hil_gps(msg) -> GpsSample:
+    def m(u16: int) -> float:
+        return math.nan if u16 == GPS_UNKNOWN_U16 else u16 / 100.0
+    return GpsSample(_t(msg.time_usec), msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0,
+                     np.array([msg.vn, msg.ve, msg.vd]) / 100.0, msg.fix_type, m(msg.eph), m(msg.epv),
+                     msg.satellites_visible)
+
+
+def quantize_gps(s: GpsSample) -> GpsSample:
+    return decode_hil_gps(encode_hil_gps(s))  # integer fields: the object equals the parsed bytes
+
+
+# --- hinge encoders: DEBUG_VECT (#250) "SERVO_ENC" --------------------------------------------
+def encode_servo(s: ServoSample) -> mavlink.MAVLink_debug_vect_message:
+    return mavlink.MAVLink_debug_vect_message(*_servo_fields(s))
+
+
+_SERVO_NAME = SERVO_ENCODER_NAME.encode()
+
+
+def _servo_fields(s: ServoSample) -> tuple:
+    """DEBUG_VECT name "SERVO_ENC": x = theta_p, y = theta_r (rad, float32), z = 0, time_usec
+    the sample's sim time. PX4's simulator protocol has no message for the hinge angles."""
+    x, y = _f32s(_F32x2, *s.angles.tolist())
+    return (_SERVO_NAME, time_usec(s.t), x, y, 0.0)
+
+
+def decode_servo(msg) -> ServoSample | None:
+    """The encoder sample of a DEBUG_VECT "SERVO_ENC"; None for any other DEBUG_VECT."""
+    if msg.name != SERVO_ENCODER_NAME:
+        return None
+    return ServoSample(_t(msg.time_usec), np.array([msg.x, msg.y]))
+
+
+def quantize_servo(s: ServoSample) -> ServoSample:
+    return ServoSample(_t(time_usec(s.t)), _f32_array(s.angles))
+
+
+# --- one sensor step --------------------------------------------------------------------------
+SAMPLE_ORDER = (ImuSample, ServoSample, BaroSample, MagSample, GpsSample)  # SensorSuite.update's
+_RANK = {cls: i for i, cls in enumerate(SAMPLE_ORDER)}
+
+
+def encode_step(samples: list) -> list:
+    """The messages of one sensor tick's samples (``SensorSuite.update``'s list), in wire order:
+    HIL_GPS (if a fix is due), DEBUG_VECT SERVO_ENC (if due), then HIL_SENSOR id 0, which
+    closes the step. The tick must have an ImuSample (the IMU sets the sensor clock)."""
+    return [mavlink.mavlink_map[mid](*fields) for mid, fields in _step_fields(samples)]
+
+
+def step_frames(mav: mavlink.MAVLink, samples: list, truth: TruthSample | None = None,
+                home: Home = Home()) -> bytes:
+    """The bytes of one sensor step from ``mav``: HIL_STATE_QUATERNION of ``truth`` if given,
+    then ``encode_step(samples)``; the same bytes as packing those messages with ``pack``, built
+    by ``fastcodec`` without message objects."""
+    frames_ = [fastcodec.pack(mav, MSG_HIL_STATE_QUATERNION, _ground_truth_fields(truth, home))] if truth is not None else []
+    frames_ += [fastcodec.pack(mav, mid, fields) for mid, fields in _step_fields(samples)]
+    return b"".join(frames_)
+
+
+def _step_fields(samples: list) -> list[tuple[int, tuple]]:
+    """(message id, constructor fields) of encode_step's messages, in wire order."""
+    imu = mag = baro = None
+    gps, servo = [], []
+    for s in samples:
+        if isinstance(s, ImuSample):
+            imu = s
+        elif isinstance(s, MagSample):
+            mag = s
+        elif isinstance(s, BaroSample):
+            baro = s
+        elif isinstance(s, GpsSample):
+            gps.append((MSG_HIL_GPS, _hil_gps_fields(s)))
+        elif isinstance(s, ServoSample):
+            servo.append((MSG_DEBUG_VECT, _servo_fields(s)))
+        else:
+            raise TypeError(f"not a sensor sample: {s!r}")
+    if imu is None:
+        raise ValueError("a sensor step needs an ImuSample (HIL_SENSOR carries the clock)")
+    return gps + servo + [(MSG_HIL_SENSOR, _hil_sensor_fields(imu, mag, baro))]  # HIL_GPS before SERVO_ENC
+
+
+def decode_message(msg) -> list:
+    """Sensor samples carried by one message ([] for a message that carries none).
+
+    Message ids come from ``msg.get_msgId()``: HIL_SENSOR and HIL_GPS have a field named
+    ``id`` (the sensor instance) that shadows pymavlink's class attribute ``id``."""
+    mid = msg.get_msgId()
+    if mid == MSG_HIL_SENSOR:
+        return decode_hil_sensor(msg)
+    if mid == MSG_HIL_GPS:
+        return [decode_hil_gps(msg)]
+    if mid == MSG_DEBUG_VECT:
+        s = decode_servo(msg)
+        return [] if s is None else [s]
+    return []
+
+
+def sort_samples(samples: list) -> list:
+    """Samples in SensorSuite order (IMU, servo, baro, mag, GPS); stable."""
+    return sorted(samples, key=lambda s: _RANK[type(s)])
+
+
+def decode_step(msgs: list) -> list:
+    """All sensor samples of one step's messages, in SensorSuite order (so a flight stack fed
+    from the wire handles them in the same order as in process)."""
+    return sort_samples([s for m in msgs for s in decode_message(m)])
+
+
+class StepAssembler:
+    """Receiver-side framing: ``feed(msg)`` buffers HIL_GPS and SERVO_ENC and returns the step's
+    samples (SensorSuite order) when the closing HIL_SENSOR id 0 arrives, else None. Other
+    messages are ignored (handle HIL_STATE_QUATERNION, COMMAND_ACK ... yourself)."""
+
+    def __init__(self):
+        self._pending: list = []
+        self.time_usec: int | None = None  # of the last closed step: stamp the reply with it
+
+    def feed(self, msg) -> list | None:
+        mid = msg.get_msgId()
+        if mid == MSG_HIL_SENSOR:
+            if msg.id != 0:  # HIL_SENSOR's own ``id`` field: the sensor instance
+                return None
+            samples = sort_samples(self._pending + decode_hil_sensor(msg))
+            self._pending = []
+            self.time_usec = msg.time_usec
+            return samples
+        if mid == MSG_HIL_GPS or mid == MSG_DEBUG_VECT:
+            self._pending.extend(decode_message(msg))
+        return None
+
+
+def quantize_sample(s):
+    """One sample as it arrives on the other side of the wire."""
+    if isinstance(s, ImuSample):
+        return quantize_imu(s)
+    if isinstance(s, ServoSample):
+        return quantize_servo(s)
+    if isinstance(s, BaroSample):
+        return quantize_baro(s)
+    if isinstance(s, MagSample):
+        return quantize_mag(s)
+    if isinstance(s, GpsSample):
+        return quantize_gps(s)
+    raise TypeError(f"not a sensor sample: {s!r}")
+
+
+def quantize_samples(samples: list) -> list:
+    """Samples as the autopilot receives them over the wire (order kept): apply this in process
+    to fly bit-identically to a split run."""
+    return [quantize_sample(s) for s in samples]
+
+
+# --- HIL_STATE_QUATERNION (#115): ground truth ------------------------------------------------
+@dataclass(frozen=True)
+class GroundTruth:
+    """The vehicle's true state in MAVLink frames, as HIL_STATE_QUATERNION carries it."""
+    t: float  # s
+    quat_ned_frd: np.ndarray  # [w, x, y, z], body FRD -> NED
+    rates_frd: np.ndarray  # body rates, rad/s
+    lat_deg: float
+    lon_deg: float
+    alt_m: float  # AMSL (WGS84 height, as frames.Home)
+    vel_ned: np.ndarray  # m/s
+    acc_frd: np.ndarray  # body CoM acceleration in body FRD, m/s^2 (gravity not included)
+
+
+def _quat_wxyz(m) -> list[float]:
+    """frames.quat_from_R on a nested-list 3x3 rotation, in scalar math (w >= 0)."""
+    tr = m[0][0] + m[1][1] + m[2][2]
+    if tr > 0.0:
+        r = 2.0 * math.sqrt(1.0 + tr)
+        q = [0.25 * r, (m[2][1] - m[1][2]) / r, (m[0][2] - m[2][0]) / r, (m[1][0] - m[0][1]) / r]
+    else:
+        d = (m[0][0], m[1][1], m[2][2])
+        i = d.index(max(d))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        r = 2.0 * math.sqrt(1.0 + m[i][i] - m[j][j] - m[k][k])
+        q = [0.0] * 4
+        q[0] = (m[k][j] - m[j][k]) / r
+        q[1 + i] = 0.25 * r
+        q[1 + j] = (m[j][i] + m[i][j]) / r
+        q[1 + k] = (m[k][i] + m[i][k]) / r
+    return q if q[0] >= 0.0 else [-x for x in q]
+
+
+def _truth_scalars(truth: TruthSample, home: Home) -> tuple:
+    """(quat[4], rates[3], lat, lon, alt, vel_ned[3], acc_frd[3]) as Python floats: the maps of
+    coax_model.frames (ENU -> NED, FLU -> FRD, R_ned_frd_from_R_wb, quat_from_R), written out
+    on scalars because this runs every sensor step (tests/sitl/ checks them against frames)."""
+    x, y, z = truth.pos_w.tolist()
+    vx, vy, vz = truth.vel_w.tolist()
+    wx, wy, wz = truth.omega_b.tolist()
+    ax, ay, az = truth.acc_w.tolist()
+    R = truth.R_wb.tolist()
+    # R_ned_frd = ENU_TO_NED @ R_wb @ FLU_TO_FRD: rows (y, x, -z) of W, columns (x, -y, -z) of B
+    M = [[R[1][0], -R[1][1], -R[1][2]], [R[0][0], -R[0][1], -R[0][2]], [-R[2][0], R[2][1], R[2][2]]]
+    # body acceleration R_wb^T acc_w (FLU), then FLU -> FRD
+    bx = R[0][0] * ax + R[1][0] * ay + R[2][0] * az
+    by = R[0][1] * ax + R[1][1] * ay + R[2][1] * az
+    bz = R[0][2] * ax + R[1][2] * ay + R[2][2] * az
+    lat, lon, alt = frames.geodetic_map(home)(y, x, -z)
+    return _quat_wxyz(M), [wx, -wy, -wz], lat, lon, alt, [vy, vx, -vz], [bx, -by, -bz]
+
+
+def ground_truth(truth: TruthSample, home: Home = Home()) -> GroundTruth:
+    """A TruthSample (paper frames: W ENU, body FLU) in MAVLink frames, unquantised."""
+    q, w, lat, lon, alt, v, a = _truth_scalars(truth, home)
+    return GroundTruth(truth.t, np.array(q), np.array(w), lat, lon, alt, np.array(v), np.array(a))
+
+
+def encode_ground_truth(gt: GroundTruth | TruthSample, home: Home = Home()
+                        ) -> mavlink.MAVLink_hil_state_quaternion_message:
+    return mavlink.MAVLink_hil_state_quaternion_message(*_ground_truth_fields(gt, home))
+
+
+def _ground_truth_fields(gt: GroundTruth | TruthSample, home: Home) -> tuple:
+    """HIL_STATE_QUATERNION as Gazebo-classic fills it: quaternion FRD -> NED, rates FRD rad/s,
+    lat/lon degE7, alt mm, vx/vy/vz cm/s NED, ind/true airspeed cm/s (= ground speed, no
+    wind), x/y/zacc = body-FRD acceleration (gravity not included) in m/s^2 * 1000 (the spec
+    says mG; PX4 divides by 1000 and takes m/s^2). int16 fields saturate."""
+    if isinstance(gt, TruthSample):
+        t = gt.t
+        q, w, lat, lon, alt, v, a = _truth_scalars(gt, home)
+    else:
+        t, lat, lon, alt = gt.t, gt.lat_deg, gt.lon_deg, gt.alt_m
+        q, w, v, a = gt.quat_ned_frd.tolist(), gt.rates_frd.tolist(), gt.vel_ned.tolist(), gt.acc_frd.tolist()
+    f = _f32s(_F32x7, *q, *w)
+    speed = min(int(round(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * 100.0)), 65535)
+    i = [min(max(int(round(x)), -32768), 32767) for x in
+         (v[0] * 100.0, v[1] * 100.0, v[2] * 100.0, a[0] * 1000.0, a[1] * 1000.0, a[2] * 1000.0)]
+    return (time_usec(t), list(f[:4]), f[4], f[5], f[6], int(round(lat * 1e7)), int(round(lon * 1e7)),
+            int(round(alt * 1000.0)), i[0], i[1], i[2], speed, speed, i[3], i[4], i[5])
+
+
+def decode_ground_truth(msg) -> GroundTruth:
+    return GroundTruth(_t(msg.time_usec), np.array(msg.attitude_quaternion, dtype=float),
+                       np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed]), msg.lat / 1e7,
+                       msg.lon / 1e7, msg.alt / 1000.0, np.array([msg.vx, msg.vy, msg.vz]) / 100.0,
+                       np.array([msg.xacc, msg.yacc, msg.zacc]) / 1000.0)
+
+
+def quantize_ground_truth(gt: GroundTruth | TruthSample, home: Home = Home()) -> GroundTruth:
+    return decode_ground_truth(encode_ground_truth(gt, home))
+
+
+# --- HIL_ACTUATOR_CONTROLS (#93): autopilot -> simulator ----------------------------------------
+@dataclass(frozen=True)
+class ActuatorScaling:
+    """The actuator mapping, from the airframe file: controls[0], [1] = rotor 1, 2 speed in
+    [0, 1] of ``w_max``; controls[2], [3] = tau_p, tau_r in [-1, 1] of ``tau_max``."""
+    w_max: float  # rad/s (rotor.w_max)
+    tau_max: float  # N m (servo.tau_max)
+
+    @classmethod
+    def from_airframe(cls, airframe) -> "ActuatorScaling":
+        return cls(float(airframe.rotor.w_max), float(airframe.servo.tau_max))
+
+
+@dataclass(frozen=True)
+class ActuatorCommand:
+    """A decoded HIL_ACTUATOR_CONTROLS."""
+    time_usec: int  # the autopilot's time: the time_usec of the HIL_SENSOR it answers
+    cmd: np.ndarray  # [tau_p, tau_r, w1, w2] (N m, N m, rad/s), after clipping
+    armed: bool  # mode bit 128
+    lockstep: bool  # flags bit 0
+    clipped: int  # how many of the 4 used controls were out of range and clipped
+
+    @property
+    def t(self) -> float:
+        return _t(self.time_usec)
+
+
+def _fractions(cmd, scaling: ActuatorScaling, armed: bool) -> tuple:
+    """controls[0..3] of a command: w1/w_max, w2/w_max, tau_p/tau_max, tau_r/tau_max as float32
+    (not clipped: the simulator clips and counts); all 0 while disarmed (as PX4)."""
+    if not armed:
+        return (0.0, 0.0, 0.0, 0.0)
+    tp, tr, w1, w2 = (float(x) for x in cmd)
+    return _f32s(_F32x4, w1 / scaling.w_max, w2 / scaling.w_max, tp / scaling.tau_max, tr / scaling.tau_max)
+
+
+def _command(c, scaling: ActuatorScaling, time_usec: int = 0) -> tuple[np.ndarray, int]:
+    """(command, clipped) from controls[0..3]: rotor fractions clipped to [0, 1], torque
+    fractions to [-1, 1] (each clip counted; +-inf clips too). NaN raises WireError."""
+    r1, r2, tp, tr = c[0], c[1], c[2], c[3]
+    if r1 != r1 or r2 != r2 or tp != tp or tr != tr:
+        bad = [i for i in range(4) if c[i] != c[i]]
+        raise WireError(f"HIL_ACTUATOR_CONTROLS at time_usec {time_usec}: controls{bad} is NaN")
+    clipped = 0
+    if r1 < 0.0 or r1 > 1.0:
+        r1, clipped = min(max(r1, 0.0), 1.0), clipped + 1
+    if r2 < 0.0 or r2 > 1.0:
+        r2, clipped = min(max(r2, 0.0), 1.0), clipped + 1
+    if tp < -1.0 or tp > 1.0:
+        tp, clipped = min(max(tp, -1.0), 1.0), clipped + 1
+    if tr < -1.0 or tr > 1.0:
+        tr, clipped = min(max(tr, -1.0), 1.0), clipped + 1
+    return np.array([tp * scaling.tau_max, tr * scaling.tau_max, r1 * scaling.w_max, r2 * scaling.w_max]), clipped
+
+
+def encode_actuator_controls(t_usec: int, cmd, scaling: ActuatorScaling, armed: bool,
+                             lockstep: bool = True) -> mavlink.MAVLink_hil_actuator_controls_message:
+    """HIL_ACTUATOR_CONTROLS from a command [tau_p, tau_r, w1, w2]: controls[0..3] as
+    ``_fractions``, the rest 0. mode = 1 | 128 if armed; flags = 1 (lockstep). ``t_usec`` = the
+    time_usec of the HIL_SENSOR being answered."""
+    return mavlink.MAVLink_hil_actuator_controls_message(*_actuator_fields(t_usec, cmd, scaling, armed, lockstep))
+
+
+def actuator_controls_frame(mav: mavlink.MAVLink, t_usec: int, cmd, scaling: ActuatorScaling, armed: bool,
+                            lockstep: bool = True) -> bytes:
+    """``pack(mav, encode_actuator_controls(...))`` without the message object (fastcodec)."""
+    return fastcodec.pack(mav, MSG_HIL_ACTUATOR_CONTROLS, _actuator_fields(t_usec, cmd, scaling, armed, lockstep))
+
+
+_ZERO_CONTROLS = (0.0,) * (N_CONTROLS - 4)
+
+
+def _actuator_fields(t_usec: int, cmd, scaling: ActuatorScaling, armed: bool, lockstep: bool) -> tuple:
+    controls = [*_fractions(cmd, scaling, armed), *_ZERO_CONTROLS]
+    return (int(t_usec), controls, MODE_CUSTOM | (MODE_ARMED if armed else 0), FLAG_LOCKSTEP if lockstep else 0)
+
+
+def decode_actuator_controls(msg, scaling: ActuatorScaling) -> ActuatorCommand:
+    """The command of a HIL_ACTUATOR_CONTROLS (see ``_command``); a NaN in controls[0..3]
+    raises WireError (the caller logs it and keeps its previous command); controls[4..15]
+    are ignored."""
+    cmd, clipped = _command(msg.controls, scaling, msg.time_usec)
+    return ActuatorCommand(msg.time_usec, cmd, bool(msg.mode & MODE_ARMED), bool(msg.flags & FLAG_LOCKSTEP),
+                           clipped)
+
+
+def quantize_command(cmd, scaling: ActuatorScaling, armed: bool = True,
+                     sim_scaling: ActuatorScaling | None = None) -> np.ndarray:
+    """[tau_p, tau_r, w1, w2] as the simulator applies it after the wire (float32 fractions,
+    clipped), without building a message: use it in process for bit-identity with a split run.
+    ``sim_scaling``: the simulator's mapping if its airframe differs. NaN raises WireError."""
+    return _command(_fractions(cmd, scaling, armed), sim_scaling or scaling)[0]
+
+
+# --- other small messages ---------------------------------------------------------------------
+def encode_heartbeat_autopilot(armed: bool = False) -> mavlink.MAVLink_heartbeat_message:
+    """The HEARTBEAT PX4 sends once after connecting (type 0, autopilot PX4 12, base_mode
+    0 / 128 armed): it makes the simulator start."""
+    return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_PX4,
+                                             MODE_ARMED if armed else 0, 0, 0, 3)
+
+
+def encode_heartbeat_simulator() -> mavlink.MAVLink_heartbeat_message:
+    """The simulator's HEARTBEAT, sent only as the UDP-mode probe (the autopilot side binds
+    the port and waits for a first datagram, as PX4's ``simulator_mavlink -u``)."""
+    return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3)
+
+
+def encode_set_message_interval(msg_id: int, interval_us: float, target_system: int = SIM_SYSTEM_ID,
+                                target_component: int = SIM_COMPONENT_ID) -> mavlink.MAVLink_command_long_message:
+    """COMMAND_LONG SET_MESSAGE_INTERVAL: p1 message id, p2 interval us (-1 off, 0 default)."""
+    return mavlink.MAVLink_command_long_message(target_system, target_component, CMD_SET_MESSAGE_INTERVAL, 0,
+                                                float(msg_id), float(interval_us), 0, 0, 0, 0, 0)
+
+
+def encode_command_ack(command: int, result: int, target_system: int = 0, target_component: int = 0):
+    return mavlink.MAVLink_command_ack_message(command, result, 0, 0, target_system, target_component)

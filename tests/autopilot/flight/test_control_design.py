@@ -1,0 +1,83 @@
+"""Linearization, controllability and the discrete LQR's closed-loop stability."""
+import control
+import numpy as np
+import pytest
+
+from autopilot.flight.control.design import (PAPER_Q, PAPER_R, ControllerConfig, closed_loop_eigenvalues,
+                                      design, discretize)
+from autopilot.flight.control.feedforward import feedforward_constants, feedforward_into
+from coax_model.airframe import load_airframe
+from coax_model.dynamics import hover_input, rigid_qdd
+from coax_model.linearize import linearize, linearize_numeric, pbh_margins
+
+AF = load_airframe()
+P = AF.dynamics_params()
+
+
+def test_symbolic_and_numeric_linearizations_agree():
+    A, B = linearize(P)
+    An, Bn = linearize_numeric(P, np.zeros(16), hover_input(AF))
+    np.testing.assert_allclose(A, An, atol=1e-6 * np.abs(A).max())
+    np.testing.assert_allclose(B, Bn, atol=1e-6 * np.abs(B).max())
+    # also at another rest equilibrium: tilted body yaw/position do not matter (invariance)
+    q0 = np.array([3.0, -2.0, 7.0, 0.0, 0.0, 1.3, 0.0, 0.0])
+    A2, _ = linearize(P, q0)
+    assert not np.allclose(A2, A)  # the yaw rotates the x/y gravity coupling...
+    c, s = np.cos(1.3), np.sin(1.3)
+    R = np.array([[c, -s], [s, c]])
+    np.testing.assert_allclose(A2[8:10, 3:5], R @ A[8:10, 3:5], atol=1e-9)  # ...exactly by psi
+
+
+def test_controllable_by_a_sound_test_not_by_the_naive_rank():
+    A, B = linearize(P)
+    assert pbh_margins(A, B).min() > 1e-8  # every mode reachable
+    krylov = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(16)])
+    s = np.linalg.svd(krylov, compute_uv=False)
+    assert s[0] / s[-1] > 1e20  # why the plain rank test fails here
+    assert np.linalg.matrix_rank(krylov) < 16
+
+
+def test_paper_continuous_lqr_sampled_at_250hz_is_unstable_discrete_design_is_stable():
+    A, B = linearize(P)
+    Kc, _, Ec = control.lqr(A, B, np.diag(PAPER_Q), np.diag(PAPER_R))
+    assert Ec.real.min() < -2000  # the fast servo poles
+    Ad, Bd = discretize(A, B, 1 / 250)
+    assert np.abs(np.linalg.eigvals(Ad - Bd @ Kc)).max() > 5  # ~9.3
+    plain = design(AF, ControllerConfig(integral=False, rotor_lag=False))
+    assert np.abs(closed_loop_eigenvalues(plain, 0)).max() == pytest.approx(0.9968, abs=5e-4)
+
+
+def test_stability_with_and_without_one_sample_of_delay():
+    d0 = design(AF)  # default: rotor lag + integral action
+    assert np.abs(closed_loop_eigenvalues(d0, 0)).max() < 1.0
+    e = closed_loop_eigenvalues(d0, 1)
+    worst = e[np.argmax(np.abs(e))]
+    assert np.abs(worst) > 1.0  # a design for no delay goes unstable with one sample...
+    assert abs(np.angle(worst)) * 250 / (2 * np.pi) == pytest.approx(41, abs=3)  # ...a ~41 Hz servo mode
+    d1 = design(AF, ControllerConfig(delay_samples=1))
+    assert np.abs(closed_loop_eigenvalues(d1, 1)).max() < 1.0  # designing for it restores stability
+
+
+def test_weights_are_validated():
+    from autopilot.flight.control.design import LqrWeights
+    with pytest.raises(ValueError):
+        design(AF, ControllerConfig(weights=LqrWeights(q=PAPER_Q[:12])))  # the paper's 12 weights
+    with pytest.raises(ValueError):
+        design(AF, ControllerConfig(weights=LqrWeights(r=(4.0, 4.0, 0.0, 2.0))))
+
+
+@pytest.mark.parametrize("acc, yaw", [((0.0, 0.0, 0.0), 0.0), ((0.8, -0.5, 0.3), 0.0), ((-1.2, 0.4, -0.6), 1.1)])
+def test_feedforward_is_the_accelerating_equilibrium(acc, yaw):
+    """At constant acceleration the reference state and input accelerate the model exactly so."""
+    A, B = linearize(P)
+    c, S = feedforward_constants(AF, A, B)
+    derivs = np.zeros((5, 3))
+    derivs[0] = [1.0, 2.0, 3.0]
+    derivs[2] = acc
+    q, qd, u = np.zeros(8), np.zeros(8), np.zeros(4)
+    feedforward_into(derivs, np.array([yaw, 0.0, 0.0]), c, S, True, q, qd, u)
+    assert q[6] == 0.0 and q[7] == 0.0 and u[0] == 0.0 and u[1] == 0.0  # servos centred
+    qdd = rigid_qdd(q, np.zeros(8), u, P)
+    np.testing.assert_allclose(qdd[:3], acc, atol=1e-12)
+    np.testing.assert_allclose(qdd[3:], 0.0, atol=1e-12)
+    assert q[5] == yaw

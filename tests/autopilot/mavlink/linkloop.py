@@ -1,0 +1,65 @@
+"""In-process vehicle + MAVLink module + a GCS peer: messages cross as packed bytes (the GCS's
+pymavlink packs, the vehicle's parser parses and back), the plant is SimulatorCore on the true
+state. Sim time only."""
+from __future__ import annotations
+
+import numpy as np
+
+from autopilot.app.compose import build_vehicle
+from autopilot.mavlink.link import GCS
+from autopilot.mavlink.params import ParamStore
+from coax_link import wire
+from coax_model.airframe import load_airframe
+from sitl.core import SimulatorCore
+
+AF = load_airframe()
+
+
+class LinkLoop:
+    def __init__(self, params_path=None, gcs_ids=(245, 190)):
+        self.core = SimulatorCore(AF, sensors=False)
+        self.params = ParamStore(path=params_path)
+        self.vehicle, self.module = build_vehicle(AF, self.params, estimator="truth", home=self.core.home)
+        self.gcs = wire.new_mavlink(*gcs_ids)  # the GCS's packer
+        self.gcs_parser = wire.new_mavlink(*gcs_ids)
+        self.vehicle_parser = wire.new_mavlink(1, 1)
+        self.received: list = []  # (t, link, message) as the GCS parsed them
+
+    @property
+    def t(self) -> float:
+        return self.core.t
+
+    def send(self, msg, link: int = GCS, gcs=None) -> None:
+        """A GCS message, packed and parsed, handled at the current sim time."""
+        for m in self.vehicle_parser.parse_buffer(msg.pack(gcs or self.gcs)) or []:
+            self.module.handle(link, m, self.core.t)
+        self._collect()
+
+    def _collect(self) -> None:
+        for link, m in self.module.drain():
+            for parsed in self.gcs_parser.parse_buffer(m.pack(self.module.mav)) or []:
+                self.received.append((self.core.t, link, parsed))
+
+    def step(self) -> None:
+        core, t = self.core, self.core.t
+        core.sensor_step(want_truth=False)
+        self.vehicle.stack.set_truth(core.plant.q.copy(), core.plant.qd.copy())
+        cmd = self.vehicle.step(t)
+        self.module.update(t, cmd)
+        core.apply(cmd, self.vehicle.armed)
+        core.advance()
+        self._collect()
+
+    def run(self, seconds: float, until=None) -> bool:
+        for _ in range(round(seconds / self.core.period)):
+            self.step()
+            if until is not None and until(self):
+                return True
+        return until is None
+
+    def take(self, name: str, since: float = -1.0, link: int = GCS) -> list:
+        """Messages of a type received on a link after sim time ``since``."""
+        return [m for t, l, m in self.received if m.get_type() == name and t > since and l == link]
+
+    def pos(self) -> np.ndarray:
+        return self.core.plant.q[:3].copy()

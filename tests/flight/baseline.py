@@ -1,0 +1,80 @@
+"""The reference flights of the layout refactor (issue 11): the four scenarios, on true state and
+on the EKF, in one process and split across the two processes, seed 3. ``record`` flies them
+and returns per flight the metrics that do not depend on the wall clock and a SHA-256 of the
+flight's time series (truth, estimate, command, applied, reference): equal digests mean
+bit-identical flights.
+
+``python tests/flight/baseline.py`` rewrites ``tests/flight/data/baseline_flights.json``; do
+that only for a change that is meant to change flights, and say so in its commit.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+SCENARIOS = ("takeoff", "hover", "helix", "square")
+ESTIMATORS = ("truth", "ekf")
+MODES = ("inprocess", "split")
+SEED = 3
+WALL_KEYS = ("wall_time_s", "rtf")  # measured, not flown
+SERIES = ("t", "truth", "estimate", "command", "applied", "reference")
+RECORD = Path(__file__).parent / "data" / "baseline_flights.json"
+SPLIT_INSTANCE = 30  # TCP 4590 + the flight's index: away from the other tests' ports
+# Split flights on true state are not repeatable run to run (main before the refactor too): the
+# autopilot arms as soon as the first HIL_STATE_QUATERNION arrives, while the simulator still
+# free-runs with zero commands until the first reply, so the start depends on wall timing.
+UNREPEATABLE = ("truth/split",)
+
+
+def cpu_model() -> str:
+    """The host CPU's model name: numba compiles for it, so bit-identity is promised on it."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def digest(data) -> str:
+    h = hashlib.sha256()
+    for key in SERIES:
+        h.update(np.ascontiguousarray(getattr(data, key), dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def fly_one(scenario: str, estimator: str, mode: str) -> dict:
+    """One recorded flight: {"metrics": ..., "digest": ...}."""
+    from coax_model.airframe import load_airframe
+    from coax_sim.runner import fly
+    from coax_sim.split import fly_split
+
+    if mode == "split":
+        with tempfile.TemporaryDirectory() as d:
+            r = fly_split(scenario, out_dir=Path(d), estimator=estimator, seed=SEED, instance=SPLIT_INSTANCE + SCENARIOS.index(scenario) + 4 * ESTIMATORS.index(estimator))
+    else:
+        r = fly(scenario, plant_airframe=load_airframe(), estimator=estimator, seed=SEED)
+    return {"metrics": {k: v for k, v in r.metrics.items() if k not in WALL_KEYS}, "digest": digest(r.data)}
+
+
+def key(scenario: str, estimator: str, mode: str) -> str:
+    return f"{scenario}/{estimator}/{mode}"
+
+
+def record() -> dict:
+    flights = {key(s, e, m): fly_one(s, e, m) for s in SCENARIOS for e in ESTIMATORS for m in MODES}
+    return {"cpu": cpu_model(), "seed": SEED, "flights": flights}
+
+
+if __name__ == "__main__":
+    out = Path(sys.argv[1]) if len(sys.argv) > 1 else RECORD
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(record(), indent=1, sort_keys=True) + "\n")
+    print(f"wrote {out}")

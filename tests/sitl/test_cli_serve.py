@@ -1,0 +1,124 @@
+"""``coax-sitl`` as a process: the serve default, speed factor, clean stop on SIGTERM / SIGINT
+(port released, truth log written)."""
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tests.sitl.rawpeer import RawPeer
+
+SCRIPT = Path(sys.executable).with_name("coax-sitl")
+CMD = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "sitl.cli"]
+
+
+def start(*args):
+    return subprocess.Popen(CMD + list(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def stop(proc, sig):
+    proc.send_signal(sig)
+    try:
+        out, err = proc.communicate(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise AssertionError("coax-sitl did not stop")
+    return proc.returncode, err
+
+
+def port_free(port):
+    """Nobody listens on the port and a new server can bind it (as ours does, SO_REUSEADDR:
+    the closed connection's TIME_WAIT may remain)."""
+    s = socket.socket()
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        s.bind(("127.0.0.1", port))
+        s.listen(1)
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
+
+
+def test_serve_is_the_default_and_stops_cleanly_on_sigterm(tmp_path):
+    proc = start("--instance", "8", "--speed-factor", "0", "--seed", "1", "--sensor-preset", "paper",
+                 "--log-dir", str(tmp_path))
+    try:
+        peer = RawPeer(4568, connect_timeout=20)
+        peer.heartbeat()
+        for k in range(50):
+            msgs = peer.step(timeout=5)
+            assert msgs[-1].time_usec == 4000 * k
+            peer.reply(msgs[-1].time_usec, [0.2, 0.2, 0.0, 0.0], armed=k >= 10)
+        peer.step()
+        rc, err = stop(proc, signal.SIGTERM)
+        peer.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert rc == 0, err
+    assert "simulator on tcp 127.0.0.1:4568" in err and "stopped at t = 0.200 s after 50 steps" in err
+    assert port_free(4568)
+    log = np.load(tmp_path / "sim_truth.npz")
+    assert log["t"].shape == (50,) and log["state"].shape == (50, 18) and log["applied"].shape == (50, 4)
+    assert np.allclose(np.diff(log["t"]), 0.004) and log["armed"][10] and not log["armed"][9]
+    assert (tmp_path / "sim_stats.json").exists()
+
+
+def listening(port):
+    try:
+        socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+        return True
+    except OSError:
+        return False
+
+
+def test_sigint_while_waiting_for_an_autopilot():
+    proc = start("serve", "--instance", "9", "--quiet")
+    try:
+        deadline = time.monotonic() + 20
+        while not listening(4569) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert listening(4569)
+        rc, err = stop(proc, signal.SIGINT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert rc == 0, err
+    assert port_free(4569)
+
+
+def test_speed_factor_paces_sim_time():
+    proc = start("--instance", "9", "--speed-factor", "1", "--quiet")
+    try:
+        peer = RawPeer(4569, connect_timeout=20)
+        peer.heartbeat()
+        t0 = None
+        for k in range(51):
+            msgs = peer.step(timeout=5)
+            if k == 0:
+                t0 = time.monotonic()
+            peer.reply(msgs[-1].time_usec)
+        wall = time.monotonic() - t0
+        peer.close()
+        stop(proc, signal.SIGTERM)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert 0.18 < wall < 1.0  # 50 steps of 4 ms at 1x
+
+
+def test_bad_options_are_clear_errors():
+    r = subprocess.run(CMD + ["--sensor-preset", "nope", "--instance", "9"], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and "unknown sensor preset" in r.stderr
+    r = subprocess.run(CMD + ["open-loop", "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "--inputs" in r.stdout

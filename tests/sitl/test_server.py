@@ -1,0 +1,271 @@
+"""The simulator process's link with a raw pymavlink peer as the autopilot: start-up, units and
+groups, lockstep order, free-run, clipping / NaN, reconnection, SET_MESSAGE_INTERVAL, UDP, and
+a split run bit-identical to the same loop in process."""
+import logging
+import socket
+import time
+
+import numpy as np
+import pytest
+
+from coax_link import wire
+from sitl.core import SimulatorCore
+
+from tests.sitl.rawpeer import RawPeer
+from tests.sitl.simhelpers import AF, INSTANCE, served
+
+PORT = 4560 + INSTANCE
+
+
+def wait_for(cond, timeout=2.0):
+    deadline = time.monotonic() + timeout
+    while not cond() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert cond()
+
+
+def types(msgs):
+    return [m.get_type() for m in msgs]
+
+
+def test_startup_waits_for_heartbeat_then_steps_of_4000_us():
+    with served():
+        peer = RawPeer(PORT)
+        assert peer.quiet_for(0.3)  # nothing before the autopilot's HEARTBEAT
+        peer.heartbeat()
+        for k in range(40):
+            msgs = peer.step()
+            hs = msgs[-1]
+            assert hs.time_usec == 4000 * k and hs.id == 0
+            assert types(msgs) == ["HIL_STATE_QUATERNION", "DEBUG_VECT", "HIL_SENSOR"] or (
+                types(msgs) == ["HIL_STATE_QUATERNION", "HIL_GPS", "DEBUG_VECT", "HIL_SENSOR"])
+            assert msgs[0].time_usec == hs.time_usec and msgs[-2].name == "SERVO_ENC"
+            assert msgs[-2].time_usec == hs.time_usec
+            assert hs.get_srcSystem() == 1 and hs.get_srcComponent() == 200
+            peer.reply(hs.time_usec)
+        peer.close()
+
+
+def test_units_groups_and_rates_over_two_seconds():
+    with served() as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        hs, gps = [], []
+        for k in range(500):
+            msgs = peer.step()
+            hs.append(msgs[-1])
+            gps += [m for m in msgs if m.get_type() == "HIL_GPS"]
+            peer.reply(msgs[-1].time_usec)
+        peer.close()
+        fields = np.array([m.fields_updated for m in hs])
+        assert np.all(fields & 63 == 63)  # accel + gyro every step
+        baro = (fields & 6656) == 6656
+        mag = (fields & 448) == 448
+        assert baro.sum() == 100 and np.all(np.flatnonzero(baro) % 5 == 0)  # 50 Hz, whole group
+        assert mag.sum() == 200  # 100 Hz on the 250 Hz clock
+        assert np.all((fields & 6656 == 0) | baro) and np.all((fields & 448 == 0) | mag)  # never partial
+        assert np.all(fields & 1024 == 0)  # no differential pressure
+        m = hs[0]
+        assert m.zacc == pytest.approx(-AF.environment.g, abs=0.2) and abs(m.xacc) < 0.2
+        assert m.abs_pressure == pytest.approx(955.6, abs=1.0)  # hPa at 488 m
+        assert m.pressure_alt == pytest.approx(488.1, abs=0.5) and m.temperature == pytest.approx(11.8, abs=0.1)
+        assert np.linalg.norm([m.xmag, m.ymag, m.zmag]) == pytest.approx(AF.sensors.mag.strength_gauss, abs=0.02)
+        assert len(gps) == 18  # 10 Hz, first fix after the 120 ms delay
+        g = gps[-1]
+        assert g.fix_type == 3 and g.satellites_visible == 10 and (g.eph, g.epv) == (30, 50)  # cm
+        assert abs(g.lat - 473977420) < 200 and abs(g.lon - 85455940) < 300  # degE7, metres of noise
+        assert abs(g.alt - 488_100) < 3000 and abs(g.vn) < 100  # mm, cm/s
+        wait_for(lambda: srv.stats["steps"] == 500)
+        assert srv.stats["lockstep_steps"] >= 499  # (step 0 free-runs if the first reply takes > 4 ms)
+
+
+def test_lockstep_never_sends_the_next_step_before_the_reply():
+    with served() as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        t_us = peer.step()[-1].time_usec
+        peer.reply(t_us)
+        for _ in range(5):
+            t_us = peer.step()[-1].time_usec
+            assert peer.quiet_for(0.08)  # no reply yet: nothing more comes
+            peer.reply(t_us - 4000)  # a stale reply (the previous step's) does not release it
+            assert peer.quiet_for(0.05)
+            peer.reply(t_us)
+        msgs = peer.step()
+        assert msgs[-1].time_usec == t_us + 4000
+        peer.close()
+        assert srv.stats["free_steps"] <= 1
+
+
+def test_free_run_with_zero_commands_until_the_first_reply():
+    with served() as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        t0 = time.monotonic()
+        stamps = [peer.step()[-1].time_usec for _ in range(10)]  # never answered
+        wall = time.monotonic() - t0
+        assert stamps == [4000 * k for k in range(10)]
+        assert wall > 0.025  # free-run is paced at real time (speed factor 0 -> 1x)
+        assert srv.stats["free_steps"] >= 9 and not srv.core.armed
+        peer.reply(stamps[-1])  # first reply: lockstep from now on
+        t_us = peer.step()[-1].time_usec
+        assert t_us == stamps[-1] + 4000
+        peer.reply(t_us)
+        assert peer.step()[-1].time_usec == t_us + 4000  # (it answered the one in flight)
+        assert peer.quiet_for(0.1)
+        peer.close()
+
+
+def test_out_of_range_controls_are_clipped_and_nan_rejected(caplog):
+    caplog.set_level(logging.INFO, logger="coax_sitl")
+    with served() as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        t_us = peer.step()[-1].time_usec
+        peer.reply(t_us, [1.5, 0.5, -2.0, 0.25], armed=True)
+        t_us = peer.step()[-1].time_usec
+        assert srv.core.armed
+        assert srv.core.command.tolist() == [-AF.servo.tau_max, 0.25 * AF.servo.tau_max, AF.rotor.w_max,
+                                             0.5 * AF.rotor.w_max]
+        assert srv.stats["clipped_values"] == 2 and srv.stats["clipped_msgs"] == 1
+        good = srv.core.command.copy()
+        peer.reply(t_us, [0.5, float("nan"), 0.0, 0.0], armed=True)
+        t_us2 = peer.step()[-1].time_usec  # a rejected reply still answers the step ...
+        assert t_us2 == t_us + 4000
+        assert srv.stats["rejected_nan"] == 1
+        assert srv.core.command.tolist() == good.tolist()  # ... and the previous command is kept
+        peer.reply(t_us2, [0.1, 0.1, 0.0, 0.0], armed=False)
+        peer.step()
+        assert not srv.core.armed and not srv.core.command.any()
+        peer.close()
+    text = caplog.text
+    assert "2 control(s) clipped" in text and "controls[1] is NaN" in text and "rejected" in text
+
+
+def test_reconnection_continues_the_same_flight(caplog):
+    caplog.set_level(logging.INFO, logger="coax_sitl")
+    with served(reply_timeout=0.3) as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        for _ in range(20):
+            t_us = peer.step()[-1].time_usec
+            peer.reply(t_us, [0.3, 0.3, 0, 0], armed=True)
+        t_us = peer.step()[-1].time_usec  # received, never answered: then the autopilot dies
+        peer.close()
+        wait_for(lambda: srv.stats["holds"] == 1)
+        state = srv.core.state.copy()
+        time.sleep(0.1)
+        assert np.array_equal(srv.core.state, state)  # held
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        msgs = peer.step()
+        assert msgs[-1].time_usec == t_us  # the unanswered step again: sim time continues
+        for k in range(1, 10):
+            peer.reply(msgs[-1].time_usec, [0.3, 0.3, 0, 0], armed=True)
+            msgs = peer.step()
+            assert msgs[-1].time_usec == t_us + 4000 * k
+        # a silent peer (socket open, no reply) is dropped after reply_timeout
+        t_us = msgs[-1].time_usec
+        peer.reply(t_us, [0.3, 0.3, 0, 0], armed=True)
+        t_us = peer.step()[-1].time_usec
+        t0 = time.monotonic()
+        with pytest.raises(EOFError):
+            peer.recv(2.0)
+        assert 0.2 < time.monotonic() - t0 < 1.5
+        peer.close()
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        assert peer.step()[-1].time_usec == t_us
+        peer.close()
+        assert srv.stats["connections"] == 3 and srv.stats["holds"] >= 2
+    assert "autopilot gone (socket closed)" in caplog.text
+    assert "no HIL_ACTUATOR_CONTROLS for 0.3 s" in caplog.text
+
+
+def test_set_message_interval_for_ground_truth():
+    with served() as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        peer.send(wire.encode_set_message_interval(wire.MSG_HIL_STATE_QUATERNION, -1))
+        acks = []
+        seen = []
+        for _ in range(30):
+            msgs = peer.step()
+            acks += [m for m in msgs if m.get_type() == "COMMAND_ACK"]
+            seen.append("HIL_STATE_QUATERNION" in types(msgs))
+            peer.reply(msgs[-1].time_usec)
+        assert acks and acks[0].command == 511 and acks[0].result == 0
+        assert not any(seen[5:])
+        peer.send(wire.encode_set_message_interval(wire.MSG_HIL_STATE_QUATERNION, 20000))  # 50 Hz
+        counts = []
+        for _ in range(60):
+            msgs = peer.step()
+            counts.append("HIL_STATE_QUATERNION" in types(msgs))
+            peer.reply(msgs[-1].time_usec)
+        assert sum(counts[5:55]) == 10
+        peer.send(wire.encode_set_message_interval(33, 1000))  # no such stream here
+        for _ in range(5):
+            msgs = peer.step()
+            acks += [m for m in msgs if m.get_type() == "COMMAND_ACK"]
+            peer.reply(msgs[-1].time_usec)
+        assert acks[-1].result == 4
+        peer.close()
+
+
+def test_udp_mode_probes_then_steps():
+    probe_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe_sock.bind(("127.0.0.1", 0))
+    udp_port = probe_sock.getsockname()[1]
+    probe_sock.close()
+    with served(udp_port=udp_port) as srv:
+        peer = RawPeer(udp_port, udp=True)
+        peer.wait_probe()
+        peer.heartbeat()
+        for k in range(50):
+            msgs = peer.step()
+            assert msgs[-1].time_usec == 4000 * k
+            peer.reply(msgs[-1].time_usec)
+        peer.close()
+        wait_for(lambda: srv.stats["steps"] == 50)
+        assert srv.stats["lockstep_steps"] >= 49
+
+
+def _controller(samples, k):
+    """A deterministic stand-in autopilot: PD on the hinge encoders, thrust from the IMU."""
+    servo = next(s for s in samples if type(s).__name__ == "ServoSample")
+    imu = samples[0]
+    armed = k >= 20
+    tau = -1.5 * servo.angles - 0.02 * imu.gyro_frd[:2]
+    w = 50.0 + 0.5 * (imu.accel_frd[2] + 9.81)
+    return np.array([tau[0], tau[1], w, w * 1.01]), armed
+
+
+def test_split_run_is_bit_identical_to_the_same_loop_in_process():
+    """The same stand-in autopilot on decoded wire messages (split) and on quantize_samples /
+    quantize_command (in process): identical plant states at every step."""
+    scaling = wire.ActuatorScaling.from_airframe(AF)
+    n = 300
+    core = SimulatorCore(AF, seed=11)
+    ref = []
+    for k in range(n):
+        samples, _ = core.sensor_step()
+        cmd, armed = _controller(wire.quantize_samples(samples), k)
+        core.apply(wire.quantize_command(cmd, scaling, armed), armed)
+        ref.append(core.state.copy())
+        core.advance()
+    with served(seed=11, log=True, max_time_s=n * 0.004) as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        asm = wire.StepAssembler()
+        for k in range(n):
+            samples = None
+            for m in peer.step():
+                samples = asm.feed(m)
+            cmd, armed = _controller(samples, k)
+            peer.send(wire.encode_actuator_controls(asm.time_usec, cmd, scaling, armed))
+        wait_for(lambda: srv.stats["steps"] == n)
+        peer.close()
+        rows = srv.truth_log.arrays()["state"]
+    assert len(rows) == n
+    assert np.array_equal(rows, np.array(ref))
+    assert np.abs(np.array(ref)[-1, 16:18]).min() > 10  # it really flew the commands

@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench setup
+.PHONY: demo test test-fast lint bench setup
 setup: $(STAMP)
 
 $(STAMP): pyproject.toml
@@ -17,8 +17,16 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/coax-sim fly square --mode split --via mavsdk --estimator ekf --plot --out runs/demo
 
-test: $(STAMP)
-	$(BIN)/python -m pytest tests
+# lint, types, then the suite on two workers (a file's tests share a worker: fixed ports per file)
+test: lint
+	$(BIN)/python -m pytest tests -n 2 --dist loadfile
+
+test-fast: $(STAMP)  # the inner loop: no process starts, no whole flights
+	$(BIN)/python -m pytest tests -m "not slow" -n 2
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/mypy
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/plant_step.py

@@ -5,6 +5,8 @@ import pytest
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
 
+pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
+
 AF = load_airframe()
 
 

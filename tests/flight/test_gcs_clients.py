@@ -12,9 +12,11 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT, register
 from autopilot.commander.modes import Mode
+from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT, register
 from coax_sim.launcher import Pair
+
+pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
 
 M = mavutil.mavlink
 NAN = math.nan

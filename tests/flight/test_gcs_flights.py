@@ -9,6 +9,8 @@ import pytest
 from coax_sim.scenarios import ScenarioParams
 from coax_sim.via_mavsdk import fly_via_mavsdk
 
+pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
+
 SPEED_FACTOR = 10.0
 
 

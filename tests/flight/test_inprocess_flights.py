@@ -8,6 +8,8 @@ from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
 from coax_sim.scenarios import ScenarioParams
 
+pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
+
 AF = load_airframe()
 
 

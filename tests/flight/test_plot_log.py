@@ -16,6 +16,8 @@ from coax_sim import plots
 from coax_sim.plot_log import add_plot_parser, plot_log
 from coax_sim.runner import fly
 
+pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
+
 AF = load_airframe()
 STEMS = ("trajectory_3d", "position", "attitude", "controls", "tracking_error", "imu", "gps_baro",
          "estimation_error")

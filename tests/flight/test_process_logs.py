@@ -6,11 +6,14 @@ import signal
 import time
 
 import numpy as np
+import pytest
 from pymavlink import mavutil
 from pyulog import ULog
 
 from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT
 from coax_sim.launcher import Pair
+
+pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
 
 INSTANCE = 19
 

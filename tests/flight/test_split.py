@@ -3,14 +3,17 @@ process: identical, because the in-process path quantises exactly as the wire do
 import socket
 
 import numpy as np
+import pytest
 
-from coax_sim.scenarios import ScenarioParams
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
+from coax_sim.scenarios import ScenarioParams
 from coax_sim.split import fly_split
 
+pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
+
 AF = load_airframe()
-INSTANCE = 11  # TCP 4571: away from the protocol tests' ports
+INSTANCE = 21  # TCP 4581: away from the other tests' instances (test_gcs_flights uses 11-15)
 
 
 def test_split_equals_in_process_bit_for_bit(tmp_path):

@@ -12,11 +12,15 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+import random
+import socket
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from coax_link.wire import TCP_BASE_PORT
 
 SCENARIOS = ("takeoff", "hover", "helix", "square")
 ESTIMATORS = ("truth", "ekf")
@@ -25,7 +29,7 @@ SEED = 3
 WALL_KEYS = ("wall_time_s", "rtf")  # measured, not flown
 SERIES = ("t", "truth", "estimate", "command", "applied", "reference")
 RECORD = Path(__file__).parent / "data" / "baseline_flights.json"
-SPLIT_INSTANCE = 30  # TCP 4590 + the flight's index: away from the other tests' ports
+SPLIT_INSTANCES = range(30, 230)  # TCP 4590-4789: away from the other tests' fixed instances
 # Split flights on true state are not repeatable run to run (main before the refactor too): the
 # autopilot arms as soon as the first HIL_STATE_QUATERNION arrives, while the simulator still
 # free-runs with zero commands until the first reply, so the start depends on wall timing.
@@ -50,6 +54,21 @@ def digest(data) -> str:
     return h.hexdigest()
 
 
+def free_instance() -> int:
+    """A simulator instance whose TCP port is free now, from a random start (several runs of
+    this file may fly at once)."""
+    start = random.randrange(len(SPLIT_INSTANCES))
+    for k in range(len(SPLIT_INSTANCES)):
+        i = SPLIT_INSTANCES[(start + k) % len(SPLIT_INSTANCES)]
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", TCP_BASE_PORT + i))
+            except OSError:
+                continue
+        return i
+    raise RuntimeError("no free simulator port")
+
+
 def fly_one(scenario: str, estimator: str, mode: str) -> dict:
     """One recorded flight: {"metrics": ..., "digest": ...}."""
     from coax_model.airframe import load_airframe
@@ -58,7 +77,7 @@ def fly_one(scenario: str, estimator: str, mode: str) -> dict:
 
     if mode == "split":
         with tempfile.TemporaryDirectory() as d:
-            r = fly_split(scenario, out_dir=Path(d), estimator=estimator, seed=SEED, instance=SPLIT_INSTANCE + SCENARIOS.index(scenario) + 4 * ESTIMATORS.index(estimator))
+            r = fly_split(scenario, out_dir=Path(d), estimator=estimator, seed=SEED, instance=free_instance())
     else:
         r = fly(scenario, plant_airframe=load_airframe(), estimator=estimator, seed=SEED)
     return {"metrics": {k: v for k, v in r.metrics.items() if k not in WALL_KEYS}, "digest": digest(r.data)}

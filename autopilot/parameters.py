@@ -6,10 +6,12 @@ station, the parameter that sets it (name, type, default, unit, range, descripti
     class LandConfig:
         speed_mps: float = param("MPC_LAND_SPEED", 0.4, 0.05, 1.0, "m/s", "descent speed of a landing")
 
-The field's default *is* the parameter's default (one default per knob). ``declared(cls)``
-lists a config's parameters; ``configured(cls_or_config, values)`` builds the config the
-parameter values describe. The parameter store (``autopilot.mavlink.params.ParamStore``)
-collects the declarations of every module (``autopilot.app.compose.PARAM_OWNERS``).
+The field's default *is* the parameter's default (one default per knob). A tuple field takes
+one parameter per element (``param_tuple``), and a field holding a config dataclass brings
+that config's declarations along. ``declared(cls)`` lists a config's parameters;
+``configured(cls_or_config, values)`` builds the config the parameter values describe and
+``param_values(config)`` is its inverse. The parameter store (``autopilot.mavlink.params``)
+collects the declarations of every owner (its ``PARAM_OWNERS``).
 
 A parameter that nothing acts on says so: ``inert=True`` prefixes its description with
 ``INERT:`` so a ground-station user is never told a knob works when it does not.
@@ -22,12 +24,13 @@ import numbers
 import struct
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 INT32, REAL32 = "INT32", "REAL32"
 NAME_LEN = 16  # PARAM_VALUE.param_id, chars
 INERT_PREFIX = "INERT: "
 PARAM_KEY = "param"  # dataclass field metadata key of a declaration
+ELEMENTS_KEY = "params"  # ... of a tuple field's declarations, one per element
 # Every int32 in this range keeps its bits through a Python float (a signalling-NaN bit pattern,
 # -8388607..-4194305 or 0x7F800001..0x7FBFFFFF, would come back quietened).
 INT_SAFE = (-(1 << 22), 0x7F800000)
@@ -70,19 +73,21 @@ class ParamDef:
         """``value`` as this parameter's type (int or float); ValueError with the reason if invalid."""
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise ValueError(f"{self.name}: {value!r} is not a number")
-        if math.isnan(value):
+        x = float(value)
+        if math.isnan(x):
             raise ValueError(f"{self.name}: NaN is not a value")
+        parsed: Value
         if self.kind == INT32:
-            if not float(value).is_integer():
-                raise ValueError(f"{self.name}: needs an integer, not {value:g}")
-            value = int(value)
-            inside = self.min <= value <= self.max
+            if not x.is_integer():
+                raise ValueError(f"{self.name}: needs an integer, not {x:g}")
+            parsed = int(x)
+            inside = self.min <= parsed <= self.max
         else:
-            value = float(value)
-            inside = f32(self.min) <= f32(value) <= f32(self.max)  # as the float32 on the wire
+            parsed = x
+            inside = f32(self.min) <= f32(x) <= f32(self.max)  # as the float32 on the wire
         if not inside:
-            raise ValueError(f"{self.name}: {value:g} not in [{self.min:g}, {self.max:g}]")
-        return value
+            raise ValueError(f"{self.name}: {parsed:g} not in [{self.min:g}, {self.max:g}]")
+        return parsed
 
 
 def f32(x: float) -> float:
@@ -107,29 +112,81 @@ def param(name: str, default: Any, lo: Value, hi: Value, unit: str = "", descrip
     return dataclasses.field(default=default, metadata={PARAM_KEY: d})
 
 
+def param_tuple(*defs: ParamDef) -> Any:
+    """A tuple field set by one parameter per element, in the field's order (``define`` each);
+    the field's default is the tuple of the parameters' defaults."""
+    return dataclasses.field(default=tuple(d.default for d in defs), metadata={ELEMENTS_KEY: defs})
+
+
+def _field_defs(f: dataclasses.Field) -> tuple[ParamDef, ...]:
+    return (f.metadata[PARAM_KEY],) if PARAM_KEY in f.metadata else tuple(f.metadata.get(ELEMENTS_KEY, ()))
+
+
+def _nested(config: type | object, f: dataclasses.Field) -> object | None:
+    """The config dataclass instance a field holds (on a class: its default), if it holds one."""
+    if not isinstance(config, type):
+        value = getattr(config, f.name)
+    elif f.default is not dataclasses.MISSING:
+        value = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        value = f.default_factory()
+    else:
+        return None
+    return value if dataclasses.is_dataclass(value) and not isinstance(value, type) else None
+
+
 def declared(config: type | object) -> tuple[ParamDef, ...]:
-    """The parameters a config dataclass (class or instance) declares, in field order."""
-    return tuple(f.metadata[PARAM_KEY] for f in dataclasses.fields(config)  # type: ignore[arg-type]
-                 if PARAM_KEY in f.metadata)
+    """The parameters a config dataclass (class or instance) declares, in field order (a
+    nested config's in its place)."""
+    defs: list[ParamDef] = []
+    for f in dataclasses.fields(config):  # type: ignore[arg-type]
+        defs += _field_defs(f)
+        if (inner := _nested(config, f)) is not None:
+            defs += declared(inner)
+    return tuple(defs)
 
 
-def param_fields(config: type | object) -> dict[str, str]:
-    """field name -> parameter name of a config dataclass."""
-    return {f.name: f.metadata[PARAM_KEY].name for f in dataclasses.fields(config)  # type: ignore[arg-type]
-            if PARAM_KEY in f.metadata}
+def _as_field(current: object, value: Value) -> Any:
+    """A parameter value as the type of the field value it replaces (bool for a switch)."""
+    return bool(value) if isinstance(current, bool) else type(current)(value)  # type: ignore[call-arg]
 
 
-def configured(config: type[C] | C, values: Mapping[str, Value]) -> C:
+@overload
+def configured(config: type[C], values: Mapping[str, Value]) -> C: ...
+@overload
+def configured(config: C, values: Mapping[str, Value]) -> C: ...
+
+
+def configured(config: Any, values: Mapping[str, Value]) -> Any:
     """The config (a new instance from a class, or a copy of an instance) with every declared
     field set from ``values`` (name -> value), converted to the field's type."""
     base: Any = config() if isinstance(config, type) else config
-    changes = {}
+    changes: dict[str, Any] = {}
     for f in dataclasses.fields(base):
+        current = getattr(base, f.name)
         if PARAM_KEY in f.metadata:
-            v = values[f.metadata[PARAM_KEY].name]
-            current = getattr(base, f.name)
-            changes[f.name] = bool(v) if isinstance(current, bool) else type(current)(v)
+            changes[f.name] = _as_field(current, values[f.metadata[PARAM_KEY].name])
+        elif ELEMENTS_KEY in f.metadata:
+            changes[f.name] = tuple(_as_field(c, values[d.name])
+                                    for c, d in zip(current, f.metadata[ELEMENTS_KEY], strict=True))
+        elif (inner := _nested(base, f)) is not None and declared(inner):
+            changes[f.name] = configured(inner, values)
     return dataclasses.replace(base, **changes)
+
+
+def param_values(config: object) -> dict[str, Value]:
+    """name -> value of every parameter a config instance declares, as the store holds it (a
+    switch as 0/1); the inverse of ``configured``. A field outside its range raises ValueError."""
+    values: dict[str, Value] = {}
+    for f in dataclasses.fields(config):  # type: ignore[arg-type]
+        current = getattr(config, f.name)
+        if defs := _field_defs(f):
+            elements = current if ELEMENTS_KEY in f.metadata else (current,)
+            for d, v in zip(defs, elements, strict=True):
+                values[d.name] = d.parse(int(v) if isinstance(v, bool) else v)
+        elif (inner := _nested(config, f)) is not None:
+            values.update(param_values(inner))
+    return values
 
 
 def collect(owners: Iterable[type | object], extra: Iterable[ParamDef] = ()) -> tuple[ParamDef, ...]:

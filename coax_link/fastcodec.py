@@ -1,5 +1,5 @@
 """Fixed-layout MAVLink 2 framing of the simulator link's per-step messages (HIL_SENSOR,
-HIL_GPS, HIL_STATE_QUATERNION, DEBUG_VECT, HIL_ACTUATOR_CONTROLS): one ``struct`` call and one
+HIL_GPS, HIL_STATE_QUATERNION, DEBUG_VECT, BATTERY_STATUS, HIL_ACTUATOR_CONTROLS): one ``struct`` call and one
 CRC per frame instead of pymavlink's generic parser and message objects.
 
 pymavlink stays the reference: layouts, CRC extras and field order come from its generated
@@ -68,7 +68,7 @@ class Layout:
         self._to_wire = itemgetter(*(cls.fieldnames.index(f) for f in cls.ordered_fieldnames))
         self._from_wire = itemgetter(*start)
         self._plan = [(cls.fieldnames.index(f), cls.lengths[j]) for j, f in enumerate(cls.ordered_fieldnames)]
-        self._fields = list(zip(start, wire_len, chars))
+        self._fields = list(zip(start, wire_len, chars, strict=True))
         base = namedtuple(cls.msgname.lower(), [*cls.fieldnames, "src_system", "src_component"])
         self.type = type(cls.__name__.replace("MAVLink_", "Fast_"), (FastMessage, base),
                          {"__slots__": (), "msg_id": cls.id, "msgname": cls.msgname})
@@ -107,7 +107,7 @@ class Layout:
 LAYOUTS: dict[int, Layout] = {cls.id: Layout(cls) for cls in (
     mavlink.MAVLink_hil_sensor_message, mavlink.MAVLink_hil_gps_message,
     mavlink.MAVLink_hil_state_quaternion_message, mavlink.MAVLink_debug_vect_message,
-    mavlink.MAVLink_hil_actuator_controls_message)}
+    mavlink.MAVLink_battery_status_message, mavlink.MAVLink_hil_actuator_controls_message)}
 
 
 def pack(mav: mavlink.MAVLink, msg_id: int, fields: tuple) -> bytes:

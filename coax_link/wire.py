@@ -15,7 +15,8 @@ Pure functions over pymavlink message objects; no sockets, no clock. Per message
 
 Framing of one sensor step (sim -> autopilot), see :func:`encode_step`: optional
 HIL_STATE_QUATERNION (ground truth), optional HIL_GPS, optional DEBUG_VECT "SERVO_ENC" (hinge
-encoders), then HIL_SENSOR id 0, which closes the step and carries the clock. The autopilot
+encoders), optional BATTERY_STATUS, then HIL_SENSOR id 0, which closes the step and carries the
+clock (BATTERY_STATUS has no time field: it is the step's). The autopilot
 answers each HIL_SENSOR with one HIL_ACTUATOR_CONTROLS stamped with the same time_usec.
 
 Frames and units on the wire: body FRD, NED, WGS84 (coax_model.frames); our samples already
@@ -33,12 +34,12 @@ from pymavlink.dialects.v20 import common as mavlink
 from coax_link import fastcodec
 from coax_model import frames
 from coax_model.frames import Home
-from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
+from coax_model.samples import BaroSample, BatterySample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
 
 # --- identities and constants ------------------------------------------------------------
 SIM_SYSTEM_ID = 1  # the simulator's MAVLink ids (Gazebo-classic's: 1 / 200)
 SIM_COMPONENT_ID = 200
-AUTOPILOT_COMPONENT_ID = 1  # PX4 / ours: MAV_COMP_ID_AUTOPILOT1; the system id is 1 + instance
+AUTOPILOT_COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1  # 1, PX4's and ours; the system id is 1 + instance
 TCP_BASE_PORT = 4560  # the simulator listens on 4560 + instance
 UDP_DEFAULT_PORT = 14560  # PX4's default simulator UDP port (the autopilot binds it)
 
@@ -49,27 +50,35 @@ MSG_HIL_ACTUATOR_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS  # 93
 MSG_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
 MSG_HIL_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS  # 113
 MSG_HIL_STATE_QUATERNION = mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # 115
+MSG_BATTERY_STATUS = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS  # 147
 MSG_DEBUG_VECT = mavlink.MAVLINK_MSG_ID_DEBUG_VECT  # 250
 CMD_SET_MESSAGE_INTERVAL = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 
 # HIL_SENSOR fields_updated: PX4 takes a sensor only when its whole group is set.
-FIELDS_ACCEL = 1 | 2 | 4  # 7
-FIELDS_GYRO = 8 | 16 | 32  # 56
-FIELDS_MAG = 64 | 128 | 256  # 448
-FIELDS_BARO = 512 | 2048 | 4096  # 6656: abs_pressure, pressure_alt, temperature
-FIELDS_DIFF_PRESSURE = 1024
+FIELDS_ACCEL = (mavlink.HIL_SENSOR_UPDATED_XACC | mavlink.HIL_SENSOR_UPDATED_YACC
+                | mavlink.HIL_SENSOR_UPDATED_ZACC)  # 7
+FIELDS_GYRO = (mavlink.HIL_SENSOR_UPDATED_XGYRO | mavlink.HIL_SENSOR_UPDATED_YGYRO
+               | mavlink.HIL_SENSOR_UPDATED_ZGYRO)  # 56
+FIELDS_MAG = (mavlink.HIL_SENSOR_UPDATED_XMAG | mavlink.HIL_SENSOR_UPDATED_YMAG
+              | mavlink.HIL_SENSOR_UPDATED_ZMAG)  # 448
+FIELDS_BARO = (mavlink.HIL_SENSOR_UPDATED_ABS_PRESSURE | mavlink.HIL_SENSOR_UPDATED_PRESSURE_ALT
+               | mavlink.HIL_SENSOR_UPDATED_TEMPERATURE)  # 6656
+FIELDS_DIFF_PRESSURE = mavlink.HIL_SENSOR_UPDATED_DIFF_PRESSURE  # 1024
 
 # HIL_ACTUATOR_CONTROLS
-MODE_CUSTOM = 1  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED (PX4 always sets it)
-MODE_ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
-FLAG_LOCKSTEP = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+MODE_CUSTOM = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED  # 1 (PX4 always sets it)
+MODE_ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED  # 128
+FLAG_LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP  # 1
 N_CONTROLS = 16
 # channels of controls[]: rotor speeds in [0, 1] of w_max, servo torques in [-1, 1] of tau_max
 CH_ROTOR1, CH_ROTOR2, CH_TAU_P, CH_TAU_R = 0, 1, 2, 3
 
 SERVO_ENCODER_NAME = "SERVO_ENC"  # DEBUG_VECT.name of the hinge-encoder message
 
-GPS_UNKNOWN_U16 = 65535  # UINT16_MAX: eph/epv/cog unknown
+UINT16_MAX = 65535  # BATTERY_STATUS.voltages: unknown / no such cell
+GPS_UNKNOWN_U16 = UINT16_MAX  # eph/epv/cog unknown
+INT16_MAX = 32767  # BATTERY_STATUS.temperature: unknown
+UNKNOWN = -1  # BATTERY_STATUS current_battery, current_consumed, energy_consumed, battery_remaining
 
 _INT16 = (-32768, 32767)
 
@@ -174,7 +183,7 @@ def decode_hil_sensor(msg) -> list:
     MagSample if their whole groups are set (a partial group is ignored, as PX4 does)."""
     t = _t(msg.time_usec)
     f = msg.fields_updated
-    out = []
+    out: list = []
     if f & FIELDS_ACCEL == FIELDS_ACCEL and f & FIELDS_GYRO == FIELDS_GYRO:
         out.append(ImuSample(t, np.array([msg.xacc, msg.yacc, msg.zacc]),
                              np.array([msg.xgyro, msg.ygyro, msg.zgyro])))
@@ -261,15 +270,63 @@ def quantize_servo(s: ServoSample) -> ServoSample:
     return ServoSample(_t(time_usec(s.t)), _f32_array(s.angles))
 
 
+# --- BATTERY_STATUS (#147): the battery monitor ------------------------------------------------
+_CELLS = 10  # BATTERY_STATUS.voltages
+_CELL_MAX_MV = UINT16_MAX - 1
+
+
+def encode_battery(s: BatterySample) -> mavlink.MAVLink_battery_status_message:
+    return mavlink.MAVLink_battery_status_message(*_battery_fields(s))
+
+
+def _known(x: float, scale: float, hi: int) -> int:
+    """x * scale rounded and clamped to [0, hi]; UNKNOWN (-1) if x is not finite."""
+    return _clip_int(x * scale, 0, hi) if math.isfinite(x) else UNKNOWN
+
+
+def _battery_fields(s: BatterySample) -> tuple:
+    """BATTERY_STATUS id 0, function ALL, type LIPO, temperature INT16_MAX (unknown); the pack
+    voltage in voltages[0], mV (cell voltages unknown: the other cells UINT16_MAX; above
+    65534 mV the rest goes to voltages[1], as the spec says); current_battery cA,
+    current_consumed mAh, battery_remaining %; energy_consumed -1 (unknown); time_remaining,
+    charge_state, voltages_ext, mode, fault_bitmask 0 (not provided). A NaN is sent as the
+    field's unknown value."""
+    cells = [UINT16_MAX] * _CELLS
+    if math.isfinite(s.voltage_v):
+        mv = _clip_int(s.voltage_v * 1000.0, 0, 2 * _CELL_MAX_MV)
+        cells[0] = min(mv, _CELL_MAX_MV)
+        if mv > _CELL_MAX_MV:
+            cells[1] = mv - _CELL_MAX_MV
+    return (0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, INT16_MAX, cells,
+            _known(s.current_a, 100.0, _INT16[1]), _known(s.used_mah, 1.0, 2**31 - 1), UNKNOWN,
+            _known(s.remaining, 100.0, 100), 0, 0, [0, 0, 0, 0], 0, 0)
+
+
+def decode_battery(msg, step_usec: int) -> BatterySample:
+    """The BatterySample of a BATTERY_STATUS sent in the step of ``step_usec`` (the message
+    has no time of its own); unknown fields become NaN."""
+    def known(x: int, scale: float) -> float:
+        return math.nan if x == UNKNOWN else x / scale
+    v0, v1 = msg.voltages[0], msg.voltages[1]
+    mv = math.nan if v0 == UINT16_MAX else v0 + (v1 if v0 == _CELL_MAX_MV and v1 != UINT16_MAX else 0)
+    return BatterySample(_t(step_usec), mv / 1000.0, known(msg.current_battery, 100.0),
+                         known(msg.current_consumed, 1.0), known(msg.battery_remaining, 100.0))
+
+
+def quantize_battery(s: BatterySample) -> BatterySample:
+    return decode_battery(encode_battery(s), time_usec(s.t))  # integer fields
+
+
 # --- one sensor step --------------------------------------------------------------------------
-SAMPLE_ORDER = (ImuSample, ServoSample, BaroSample, MagSample, GpsSample)  # SensorSuite.update's
+SAMPLE_ORDER = (ImuSample, ServoSample, BaroSample, MagSample, GpsSample, BatterySample)  # SimulatorCore's
 _RANK = {cls: i for i, cls in enumerate(SAMPLE_ORDER)}
 
 
 def encode_step(samples: list) -> list:
-    """The messages of one sensor tick's samples (``SensorSuite.update``'s list), in wire order:
-    HIL_GPS (if a fix is due), DEBUG_VECT SERVO_ENC (if due), then HIL_SENSOR id 0, which
-    closes the step. The tick must have an ImuSample (the IMU sets the sensor clock)."""
+    """The messages of one sensor tick's samples (``SimulatorCore.sensor_step``'s list), in wire
+    order: HIL_GPS (if a fix is due), DEBUG_VECT SERVO_ENC (if due), BATTERY_STATUS (if due),
+    then HIL_SENSOR id 0, which closes the step. The tick must have an ImuSample (the IMU sets
+    the sensor clock); a BatterySample must have the tick's time."""
     return [mavlink.mavlink_map[mid](*fields) for mid, fields in _step_fields(samples)]
 
 
@@ -278,7 +335,8 @@ def step_frames(mav: mavlink.MAVLink, samples: list, truth: TruthSample | None =
     """The bytes of one sensor step from ``mav``: HIL_STATE_QUATERNION of ``truth`` if given,
     then ``encode_step(samples)``; the same bytes as packing those messages with ``pack``, built
     by ``fastcodec`` without message objects."""
-    frames_ = [fastcodec.pack(mav, MSG_HIL_STATE_QUATERNION, _ground_truth_fields(truth, home))] if truth is not None else []
+    frames_ = ([fastcodec.pack(mav, MSG_HIL_STATE_QUATERNION, _ground_truth_fields(truth, home))]
+               if truth is not None else [])
     frames_ += [fastcodec.pack(mav, mid, fields) for mid, fields in _step_fields(samples)]
     return b"".join(frames_)
 
@@ -286,7 +344,7 @@ def step_frames(mav: mavlink.MAVLink, samples: list, truth: TruthSample | None =
 def _step_fields(samples: list) -> list[tuple[int, tuple]]:
     """(message id, constructor fields) of encode_step's messages, in wire order."""
     imu = mag = baro = None
-    gps, servo = [], []
+    gps, servo, battery = [], [], []
     for s in samples:
         if isinstance(s, ImuSample):
             imu = s
@@ -298,15 +356,22 @@ def _step_fields(samples: list) -> list[tuple[int, tuple]]:
             gps.append((MSG_HIL_GPS, _hil_gps_fields(s)))
         elif isinstance(s, ServoSample):
             servo.append((MSG_DEBUG_VECT, _servo_fields(s)))
+        elif isinstance(s, BatterySample):
+            battery.append(s)
         else:
             raise TypeError(f"not a sensor sample: {s!r}")
     if imu is None:
         raise ValueError("a sensor step needs an ImuSample (HIL_SENSOR carries the clock)")
-    return gps + servo + [(MSG_HIL_SENSOR, _hil_sensor_fields(imu, mag, baro))]  # HIL_GPS before SERVO_ENC
+    for b in battery:
+        if time_usec(b.t) != time_usec(imu.t):
+            raise ValueError(f"battery sample at t = {b.t} s in the step of t = {imu.t} s")
+    return (gps + servo + [(MSG_BATTERY_STATUS, _battery_fields(b)) for b in battery]
+            + [(MSG_HIL_SENSOR, _hil_sensor_fields(imu, mag, baro))])
 
 
-def decode_message(msg) -> list:
-    """Sensor samples carried by one message ([] for a message that carries none).
+def decode_message(msg, step_usec: int | None = None) -> list:
+    """Sensor samples carried by one message ([] for a message that carries none); a
+    BATTERY_STATUS needs the ``step_usec`` of its step.
 
     Message ids come from ``msg.get_msgId()``: HIL_SENSOR and HIL_GPS have a field named
     ``id`` (the sensor instance) that shadows pymavlink's class attribute ``id``."""
@@ -318,27 +383,35 @@ def decode_message(msg) -> list:
     if mid == MSG_DEBUG_VECT:
         s = decode_servo(msg)
         return [] if s is None else [s]
+    if mid == MSG_BATTERY_STATUS:
+        if step_usec is None:
+            raise ValueError("BATTERY_STATUS has no time: pass the time_usec of its step")
+        return [decode_battery(msg, step_usec)]
     return []
 
 
 def sort_samples(samples: list) -> list:
-    """Samples in SensorSuite order (IMU, servo, baro, mag, GPS); stable."""
+    """Samples in SimulatorCore order (IMU, servo, baro, mag, GPS, battery); stable."""
     return sorted(samples, key=lambda s: _RANK[type(s)])
 
 
 def decode_step(msgs: list) -> list:
-    """All sensor samples of one step's messages, in SensorSuite order (so a flight stack fed
-    from the wire handles them in the same order as in process)."""
-    return sort_samples([s for m in msgs for s in decode_message(m)])
+    """All sensor samples of one step's messages (closed by its HIL_SENSOR), in SimulatorCore
+    order (so a flight stack fed from the wire handles them in the same order as in process)."""
+    usec = next((m.time_usec for m in msgs if m.get_msgId() == MSG_HIL_SENSOR), None)
+    return sort_samples([s for m in msgs for s in decode_message(m, usec)])
+
+
+_STEP_MESSAGES = (MSG_HIL_GPS, MSG_DEBUG_VECT, MSG_BATTERY_STATUS)  # before the closing HIL_SENSOR
 
 
 class StepAssembler:
-    """Receiver-side framing: ``feed(msg)`` buffers HIL_GPS and SERVO_ENC and returns the step's
-    samples (SensorSuite order) when the closing HIL_SENSOR id 0 arrives, else None. Other
-    messages are ignored (handle HIL_STATE_QUATERNION, COMMAND_ACK ... yourself)."""
+    """Receiver-side framing: ``feed(msg)`` buffers HIL_GPS, SERVO_ENC and BATTERY_STATUS and
+    returns the step's samples (SimulatorCore order) when the closing HIL_SENSOR id 0 arrives,
+    else None. Other messages are ignored (handle HIL_STATE_QUATERNION, COMMAND_ACK ... yourself)."""
 
     def __init__(self):
-        self._pending: list = []
+        self._pending: list = []  # the step's messages before its HIL_SENSOR
         self.time_usec: int | None = None  # of the last closed step: stamp the reply with it
 
     def feed(self, msg) -> list | None:
@@ -346,12 +419,14 @@ class StepAssembler:
         if mid == MSG_HIL_SENSOR:
             if msg.id != 0:  # HIL_SENSOR's own ``id`` field: the sensor instance
                 return None
-            samples = sort_samples(self._pending + decode_hil_sensor(msg))
+            usec = msg.time_usec
+            samples = [s for m in self._pending for s in decode_message(m, usec)]
+            samples = sort_samples(samples + decode_hil_sensor(msg))
             self._pending = []
-            self.time_usec = msg.time_usec
+            self.time_usec = usec
             return samples
-        if mid == MSG_HIL_GPS or mid == MSG_DEBUG_VECT:
-            self._pending.extend(decode_message(msg))
+        if mid in _STEP_MESSAGES:
+            self._pending.append(msg)
         return None
 
 
@@ -367,6 +442,8 @@ def quantize_sample(s):
         return quantize_mag(s)
     if isinstance(s, GpsSample):
         return quantize_gps(s)
+    if isinstance(s, BatterySample):
+        return quantize_battery(s)
     raise TypeError(f"not a sensor sample: {s!r}")
 
 
@@ -478,7 +555,7 @@ class ActuatorScaling:
     tau_max: float  # N m (servo.tau_max)
 
     @classmethod
-    def from_airframe(cls, airframe) -> "ActuatorScaling":
+    def from_airframe(cls, airframe) -> ActuatorScaling:
         return cls(float(airframe.rotor.w_max), float(airframe.servo.tau_max))
 
 

@@ -1,5 +1,5 @@
 """Airframe file (TOML): masses, inertias, offsets, coefficients, actuator limits, contact,
-and the simulated sensors' rates and error models.
+the battery, and the simulated sensors' rates and error models.
 
 ``load_airframe(path)`` validates the file and returns a frozen :class:`Airframe`; a missing
 key (other than the few with a default, e.g. ``servo.disarmed``), an unknown key, a wrong
@@ -86,6 +86,18 @@ class Physics:
 
 
 @dataclass(frozen=True)
+class Battery:
+    """The LiPo pack and the power drawn from it (the simulator's model, sitl/battery.py)."""
+    cells: int  # in series
+    capacity_mah: float
+    v_charged: float  # open-circuit cell voltage when full, V
+    v_empty: float  # open-circuit cell voltage when empty, V
+    v_load_drop: float  # cell voltage drop at hover current (proportional to the current), V
+    avionics_w: float  # power drawn with the rotors stopped, W
+    hover_w_per_kg: float  # rotor power at hover per kg of vehicle, W/kg
+
+
+@dataclass(frozen=True)
 class NoiseModel:
     """Error model of one three-axis sensor, in the sensor's unit u (Gazebo's IMU model)."""
     noise_density: float  # white noise, u/sqrt(Hz); per-sample std = noise_density * sqrt(rate)
@@ -162,6 +174,7 @@ class Airframe:
     servo: Servo
     contact: Contact
     physics: Physics
+    battery: Battery
     sensors: Sensors
     source: str = "<built-in>"
 
@@ -186,14 +199,15 @@ class Airframe:
         return np.array([self.environment.g, *(x.mass for x in b), *(i for x in b for i in x.inertia),
                          g.d1, g.d2, g.d3, self.rotor.kf, self.rotor.kt], dtype=float)
 
-    def replace(self, **sections: Any) -> "Airframe":
+    def replace(self, **sections: Any) -> Airframe:
         """A copy with whole sections replaced (e.g. ``body=RigidBody(...)``)."""
         return dataclasses.replace(self, **sections)
 
-    def scaled(self, mass: float = 1.0, inertia: float = 1.0) -> "Airframe":
+    def scaled(self, mass: float = 1.0, inertia: float = 1.0) -> Airframe:
         """A copy with every body's mass and inertia scaled (model-error studies)."""
         def sc(rb: RigidBody) -> RigidBody:
-            return RigidBody(rb.mass * mass, tuple(i * inertia for i in rb.inertia))
+            ixx, iyy, izz = rb.inertia
+            return RigidBody(rb.mass * mass, (ixx * inertia, iyy * inertia, izz * inertia))
         return self.replace(body=sc(self.body), arm_s2=sc(self.arm_s2), arm_s1=sc(self.arm_s1),
                             motor=sc(self.motor), name=f"{self.name}*m{mass:g}*I{inertia:g}")
 
@@ -201,11 +215,12 @@ class Airframe:
 _POSITIVE = {"mass", "g", "kf", "kt", "w_max", "tau_up", "tau_down", "tau_max", "limit_pitch",
              "limit_roll", "stiffness", "rate_hz", "slip_speed",
              "bias_tau", "accel_range_g", "gyro_range_dps", "adc_bits", "strength_gauss",
-             "correlated_tau_s", "satellites", "resolution_bits"}
-_NON_NEGATIVE = {"disarmed_kp", "disarmed_kd", "stop_stiffness", "stop_damping", "damping", "friction", "d1", "d2", "d3",
-                 "noise_density", "random_walk", "turn_on_sigma", "noise_pa", "delay_s",
+             "correlated_tau_s", "satellites", "resolution_bits", "cells", "capacity_mah", "v_charged",
+             "v_empty", "hover_w_per_kg"}
+_NON_NEGATIVE = {"disarmed_kp", "disarmed_kd", "stop_stiffness", "stop_damping", "damping", "friction",
+                 "d1", "d2", "d3", "noise_density", "random_walk", "turn_on_sigma", "noise_pa", "delay_s",
                  "pos_noise_h_m", "pos_noise_v_m", "vel_noise_mps", "correlated_sigma_h_m",
-                 "correlated_sigma_v_m", "noise_rad"}
+                 "correlated_sigma_v_m", "noise_rad", "v_load_drop", "avionics_w"}
 
 
 def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
@@ -256,14 +271,15 @@ def _build(cls: type, data: Any, prefix: str, src: str) -> Any:
             if f.default is not dataclasses.MISSING:  # an optional key
                 continue
             raise AirframeError(f"{src}: missing key '{key}'")
-        sub = _SECTIONS.get(f.type)  # annotations are strings (postponed evaluation)
+        annotation = str(f.type)  # annotations are strings (postponed evaluation)
+        sub = _SECTIONS.get(annotation)
         kwargs[f.name] = (_build(sub, data[f.name], key + ".", src) if sub
-                          else _convert(data[f.name], _TYPES[f.type], key, src))
+                          else _convert(data[f.name], _TYPES[annotation], key, src))
     return cls(**kwargs)
 
 
 _SECTIONS = {cls.__name__: cls for cls in [
-    Environment, RigidBody, Geometry, Rotor, Servo, Contact, Physics, NoiseModel, ImuSensor,
+    Environment, RigidBody, Geometry, Rotor, Servo, Contact, Physics, Battery, NoiseModel, ImuSensor,
     BaroSensor, MagSensor, GpsSensor, ServoEncoderSensor, Sensors]}
 _TYPES = {"float": float, "int": int, "str": str, "tuple[float, float, float]": tuple[float, float, float],
           "tuple[tuple[float, float, float], ...]": tuple[tuple[float, float, float], ...]}
@@ -295,10 +311,17 @@ def _check_servo(s: Servo, src: str) -> None:
                             f"{', '.join(repr(m) for m in SERVO_DISARMED_MODES)} (got {s.disarmed!r})")
 
 
+def _check_battery(b: Battery, src: str) -> None:
+    if b.v_empty >= b.v_charged:
+        raise AirframeError(f"{src}: key 'battery.v_empty': must be below battery.v_charged "
+                            f"({b.v_charged:g} V) (got {b.v_empty!r})")
+
+
 def parse_airframe(data: dict, source: str = "<dict>") -> Airframe:
     """Validate a parsed TOML document and build the airframe."""
     af = _build(Airframe, data, "", source)
     _check_servo(af.servo, source)
+    _check_battery(af.battery, source)
     _check_sensors(af.sensors, source)
     return dataclasses.replace(af, source=source)
 

@@ -59,3 +59,14 @@ class ServoSample:
     """Servo encoder angles of the two pendulum hinges."""
     t: float
     angles: np.ndarray  # [theta_p, theta_r], rad
+
+
+@dataclass(frozen=True)
+class BatterySample:
+    """The battery monitor (BATTERY_STATUS): what a power module measures on the pack, and
+    the simulator's own charge count. Unknown values are NaN (MAVLink's -1 / UINT16_MAX)."""
+    t: float
+    voltage_v: float  # pack voltage under load, V
+    current_a: float  # drawn from the pack, A
+    used_mah: float  # charge drawn since start, mAh
+    remaining: float  # state of charge, 0..1

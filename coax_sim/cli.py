@@ -2,21 +2,18 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
 
-from autopilot.flight.control.design import ControllerConfig
-from coax_model.airframe import load_airframe
+from autopilot.parameters import param_values
 from coax_cli.command import run_command
-
-from autopilot.flight.stack import ESTIMATORS
+from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS, add_estimator_flag
+from coax_model.airframe import load_airframe
 from coax_model.airframes.presets import PRESETS
-
 from coax_sim.runner import fly
+from coax_sim.scenarios import SCENARIOS
 from coax_sim.split import fly_split
-from coax_sim.scenarios import SCENARIOS, ScenarioParams
 
 
 def _add_fly(sub) -> None:
@@ -24,8 +21,7 @@ def _add_fly(sub) -> None:
                        description="Fly one of the paper's scenarios and write DIR/metrics.json "
                                    "and DIR/flight.npz (time series).")
     p.add_argument("scenario", choices=SCENARIOS)
-    p.add_argument("--estimator", choices=ESTIMATORS, default="truth",
-                   help="truth: the controller sees the true state; ekf: sensors, noise and the EKF")
+    add_estimator_flag(p, "truth")
     p.add_argument("--sensor-preset", choices=tuple(PRESETS), default="paper",
                    help="sensor noise (paper: white GPS noise; px4-gazebo: plus correlated GPS error)")
     p.add_argument("--seed", type=int, default=0)
@@ -36,10 +32,7 @@ def _add_fly(sub) -> None:
     p.add_argument("--plant-mass-scale", type=float, default=1.0,
                    help="scale the simulated vehicle's masses (model-error study)")
     p.add_argument("--plant-inertia-scale", type=float, default=1.0)
-    p.add_argument("--no-feedforward", action="store_true", help="the paper's design: no feedforward")
-    p.add_argument("--no-integral", action="store_true", help="no integral action on position")
-    p.add_argument("--delay-samples", type=int, choices=(0, 1), default=0,
-                   help="design for this many samples of command latency")
+    CONTROLLER_FLAGS.add_to(p)
     p.add_argument("--plot", action="store_true", help="write the flight's figures (PNG) into DIR")
     p.add_argument("--mode", choices=("inprocess", "split"), default="inprocess",
                    help="inprocess: one loop in this process; split: coax-sitl + coax-autopilot over "
@@ -52,10 +45,7 @@ def _add_fly(sub) -> None:
                         "it through MAVSDK (uploads a mission, arms, starts it) and the flight is judged from "
                         "ground truth against the script's path")
     p.add_argument("--cpu", type=int, help="split: pin both processes to this CPU")
-    defaults = ScenarioParams()
-    for f in dataclasses.fields(ScenarioParams):
-        p.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(defaults, f.name),
-                       help=f"scenario parameter (default {getattr(defaults, f.name)})")
+    SCENARIO_FLAGS.add_to(p)
     p.set_defaults(func=_fly)
 
 
@@ -66,12 +56,12 @@ def _fly(args: argparse.Namespace) -> int:
     else:
         plant_af_scaled = plant_af
     ap_af = load_airframe(args.autopilot_airframe) if args.autopilot_airframe else plant_af
-    params = ScenarioParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ScenarioParams)})
-    ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
-                           delay_samples=args.delay_samples)
+    params = SCENARIO_FLAGS.build(args)
+    ctl = CONTROLLER_FLAGS.build(args)
     out = Path(args.out or f"runs/{args.scenario}")
     if args.mode == "split" and plant_af_scaled is not plant_af:
-        raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file in split mode")
+        raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file "
+                         "in split mode")
     if args.via == "mavsdk" and args.mode != "split":
         raise ValueError("--via mavsdk needs --mode split (MAVSDK talks to the autopilot process)")
     out.mkdir(parents=True, exist_ok=True)
@@ -82,7 +72,8 @@ def _fly(args: argparse.Namespace) -> int:
                            speed_factor=10.0 if args.speed_factor is None else args.speed_factor, seed=args.seed,
                            airframe=args.airframe, estimator=args.estimator)
         print(f"done: script exit {m['script_exit_code']}; sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.1f} s "
-              f"(rtf {m['rtf']:.1f}x); path error rms {m['path_rms_m'] * 1e3:.1f} mm, max {m['path_max_m'] * 1e3:.1f} mm; "
+              f"(rtf {m['rtf']:.1f}x); path error rms {m['path_rms_m'] * 1e3:.1f} mm, "
+              f"max {m['path_max_m'] * 1e3:.1f} mm; "
               f"landed {m['landed']}, disarmed {m['disarmed']}")
         print(f"wrote {out / 'metrics.json'} and {out / 'flight.ulg'} (and the processes' logs)")
         if args.plot:
@@ -91,12 +82,10 @@ def _fly(args: argparse.Namespace) -> int:
                 print(f"wrote {path}")
         return 0 if m["script_exit_code"] == 0 and m["landed"] and m["disarmed"] else 1
     if args.mode == "split":
-        flags = (["--no-feedforward"] if args.no_feedforward else []) + (["--no-integral"] if args.no_integral else [])
-        flags += ["--delay-samples", str(args.delay_samples)]
         result = fly_split(args.scenario, out_dir=out, params=params, airframe_path=args.airframe,
                            autopilot_airframe_path=args.autopilot_airframe, estimator=args.estimator,
                            sensor_preset=args.sensor_preset, seed=args.seed, instance=args.instance,
-                           speed_factor=args.speed_factor or 0.0, extra_autopilot_args=tuple(flags), cpu=args.cpu,
+                           speed_factor=args.speed_factor or 0.0, controller=ctl, cpu=args.cpu,
                            progress=print)
     else:
         result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
@@ -109,7 +98,7 @@ def _fly(args: argparse.Namespace) -> int:
           f"position error rms {m['rms_pos_err_m'] * 1e3:.2f} mm, max {m['max_pos_err_m'] * 1e3:.2f} mm; "
           f"attitude rms {m['rms_att_err_deg']:.3f} deg; servo saturation {m['servo_sat_fraction']:.3f}")
     from autopilot.logger.flight_ulog import write_flight
-    write_flight(result.data, out / "flight.ulg", {"COAX_FF_EN": int(ctl.feedforward), "COAX_INT_EN": int(ctl.integral)},
+    write_flight(result.data, out / "flight.ulg", param_values(ctl),
                  {"scenario": args.scenario, "seed": args.seed, "estimator": args.estimator,
                   "sensor_preset": args.sensor_preset, "mode": args.mode}, airframe=plant_af_scaled)
     print(f"wrote {out / 'metrics.json'}, {out / 'flight.npz'} and {out / 'flight.ulg'}")

@@ -1,29 +1,27 @@
 """``coax-sim plot LOG [--out DIR]``: the paper's figures and a metrics summary of a flight log.
 
 Reads the ULog (``autopilot.logger.flight_ulog``), writes the figures of ``coax_sim.plots`` as
-PNG and SVG, and ``summary.md``: the run's info and the tracking (``runner.metrics``) and, for
-EKF flights, estimation (``runner.estimation_metrics``) metrics of the data read back.
+PNG and SVG, and ``summary.md``: the run's info and the tracking (``metrics.tracking_metrics``)
+and, for EKF flights, estimation (``metrics.estimation_metrics``) metrics of the data read back.
 """
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
 from autopilot.logger.flight_ulog import LoggedFlight, read_flight
 
 from coax_sim import plots
-from coax_sim.runner import estimation_metrics, metrics
+from coax_sim.metrics import estimation_metrics, tracking_metrics
 
 _INTERNAL_INFO = ("coax_home", "coax_tracking", "coax_tau_max", "coax_w_max", "coax_gps_delay_s")
 
 
 def flight_metrics(data: LoggedFlight) -> dict:
-    """runner.metrics (+ estimation_metrics for EKF flights) of a flight read back."""
-    servo = SimpleNamespace(servo=SimpleNamespace(tau_max=data.tau_max))  # all metrics() reads of the airframe
-    out = metrics(data, servo)
+    """tracking_metrics (+ estimation_metrics for EKF flights) of a flight read back."""
+    out = tracking_metrics(data, data.tau_max)
     if plots.has_sensors(data):
         out.update(estimation_metrics(data))
     return out

@@ -11,17 +11,16 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from autopilot.commander.arming import Phase
 from autopilot.flight.control.design import ControllerConfig
 from autopilot.logger.flight_log import SensorLog
 from autopilot.flight.stack import ESTIMATORS, FlightStack
+from coax_sim.metrics import run_metrics
 from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 from coax_model.airframe import Airframe
-from coax_model.frames import Home
 from coax_link.wire import ActuatorScaling, quantize_command, quantize_samples
 from sitl.core import SimulatorCore
-
 
 
 @dataclass
@@ -52,64 +51,6 @@ class FlightData:
 class FlightResult:
     data: FlightData
     metrics: dict = field(default_factory=dict)
-
-
-def attitude_error_deg(euler_true: np.ndarray, euler_ref: np.ndarray) -> np.ndarray:
-    """Angle (deg) of R_ref^T R_true per row, from ZYX Euler angles (n, 3)."""
-    R_true = Rotation.from_euler("ZYX", euler_true[:, ::-1])
-    R_ref = Rotation.from_euler("ZYX", euler_ref[:, ::-1])
-    return np.degrees((R_ref.inv() * R_true).magnitude())
-
-
-def estimation_metrics(data: FlightData) -> dict:
-    """EKF error against truth over the tracking window, and the raw GPS / baro error RMS."""
-    t0, t1 = data.tracking
-    m = (data.t >= t0) & (data.t <= t1)
-    est, tru = data.estimate[m], data.truth[m]
-    att = attitude_error_deg(tru[:, 3:6], est[:, 3:6])
-    out = {
-        "ekf_rms_pos_err_m": float(np.sqrt(np.mean(np.sum((est[:, :3] - tru[:, :3]) ** 2, axis=1)))),
-        "ekf_rms_horiz_pos_err_m": float(np.sqrt(np.mean(np.sum((est[:, :2] - tru[:, :2]) ** 2, axis=1)))),
-        "ekf_rms_vert_pos_err_m": float(np.sqrt(np.mean((est[:, 2] - tru[:, 2]) ** 2))),
-        "ekf_rms_vel_err_mps": float(np.sqrt(np.mean(np.sum((est[:, 8:11] - tru[:, 8:11]) ** 2, axis=1)))),
-        "ekf_rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
-    }
-    for i, name in enumerate(("roll", "pitch")):
-        out[f"ekf_rms_{name}_err_deg"] = float(np.degrees(np.sqrt(np.mean((est[:, 3 + i] - tru[:, 3 + i]) ** 2))))
-    yaw_err = (est[:, 5] - tru[:, 5] + np.pi) % (2 * np.pi) - np.pi
-    out["ekf_rms_yaw_err_deg"] = float(np.degrees(np.sqrt(np.mean(yaw_err**2))))
-    g = data.gps[(data.gps[:, 0] >= t0) & (data.gps[:, 0] <= t1)]
-    if len(g):
-        true_at = np.column_stack([np.interp(g[:, 0], data.t, data.truth[:, i]) for i in range(3)])
-        out["gps_rms_horiz_err_m"] = float(np.sqrt(np.mean(np.sum((g[:, 1:3] - true_at[:, :2]) ** 2, axis=1))))
-        out["gps_rms_vert_err_m"] = float(np.sqrt(np.mean((g[:, 3] - true_at[:, 2]) ** 2)))
-    b = data.baro[(data.baro[:, 0] >= t0) & (data.baro[:, 0] <= t1)]
-    if len(b):
-        out["baro_rms_err_m"] = float(np.sqrt(np.mean((b[:, 1] - np.interp(b[:, 0], data.t, data.truth[:, 2])) ** 2)))
-    return out
-
-
-def metrics(data: FlightData, airframe: Airframe) -> dict:
-    """Tracking metrics over the tracking window: TRUE position against the reference path."""
-    t0, t1 = data.tracking
-    m = (data.t >= t0) & (data.t <= t1)
-    armed = data.phase != "disarmed"
-    servo_sat = np.any(np.abs(data.command[armed, :2]) >= airframe.servo.tau_max * (1 - 1e-9), axis=1)
-    out = {"servo_sat_fraction": float(servo_sat.mean()) if servo_sat.size else 0.0,
-           "tracking_window_s": [float(t0), float(t1)],
-           "landed_and_disarmed": bool(data.phase[-1] == "disarmed")}
-    if not m.any():  # the flight ended before its tracking window
-        return {**out, "rms_pos_err_m": None, "max_pos_err_m": None, "rms_alt_err_m": None,
-                "rms_att_err_deg": None}
-    err = np.linalg.norm(data.truth[m, :3] - data.reference[m, :3], axis=1)
-    att = attitude_error_deg(data.truth[m, 3:6], data.q_ref[m, 3:6])
-    return {
-        "rms_pos_err_m": float(np.sqrt(np.mean(err**2))),
-        "max_pos_err_m": float(err.max()),
-        "rms_alt_err_m": float(np.sqrt(np.mean((data.truth[m, 2] - data.reference[m, 2]) ** 2))),
-        "rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
-        **out,
-    }
 
 
 def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airframe: Airframe,
@@ -159,7 +100,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
                 log.add(sample)
         driver.update(t)
         cmd = stack.step(t)
-        armed = stack.commander.armed
+        armed = stack.arming.armed
         ref = stack.reference  # None until armed
         rows["t"][k] = t
         rows["truth"][k] = plant.state
@@ -182,19 +123,14 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
             rtf = t / max(time.perf_counter() - wall0, 1e-9)
             progress(f"t = {t:6.1f} s  rtf {rtf:5.0f}x  phase {stack.phase.value:9s} "
                      f"pos = ({plant.q[0]:+.3f}, {plant.q[1]:+.3f}, {plant.q[2]:+.3f}) m")
-        if driver.done and phase == "disarmed":
+        if driver.done and phase == Phase.DISARMED.value:
             disarmed_at = disarmed_at if disarmed_at is not None else t
             if t - disarmed_at >= 0.5:
                 break
     n = k + 1
     data = FlightData(**{key: v[:n] for key, v in rows.items()}, phase=phases[:n].astype(str),
                       tracking=script.tracking, **log.arrays())
-    wall = time.perf_counter() - wall0
-    out = {"scenario": scenario, "seed": seed, "estimator": estimator,
-           "feedforward": controller.feedforward, "sim_time_s": float(data.t[-1] + dt),
-           "wall_time_s": wall, "rtf": float((data.t[-1] + dt) / wall)}
-    out.update(metrics(data, plant_airframe))
-    if estimator == "ekf":
-        out["sensor_preset"] = sensor_preset
-        out.update(estimation_metrics(data))
+    out = run_metrics(data, plant_airframe, scenario=scenario, seed=seed, estimator=estimator,
+                      feedforward=controller.feedforward, dt=dt, wall_time_s=time.perf_counter() - wall0,
+                      sensor_preset=sensor_preset)
     return FlightResult(data, out)

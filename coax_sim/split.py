@@ -4,7 +4,6 @@ metrics as an in-process flight. Processes are started and stopped here; nothing
 running (SIGTERM, then SIGKILL after a grace period)."""
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import signal
@@ -15,10 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from coax_sim.scenarios import ScenarioParams, build_script, ground_position
+from autopilot.flight.control.design import ControllerConfig
+from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS
 from coax_model.airframe import load_airframe
-
-from coax_sim.runner import FlightData, FlightResult, estimation_metrics, metrics
+from coax_sim.metrics import run_metrics
+from coax_sim.runner import FlightData, FlightResult
+from coax_sim.scenarios import ScenarioParams, build_script, ground_position
 
 READY_TIMEOUT_S = 30.0
 
@@ -33,28 +34,26 @@ def _stop(proc: subprocess.Popen, grace_s: float = 5.0) -> None:
             proc.wait()
 
 
-def _params_args(params: ScenarioParams) -> list[str]:
-    return [a for f in dataclasses.fields(ScenarioParams)
-            for a in ("--" + f.name.replace("_", "-"), repr(float(getattr(params, f.name))))]
-
-
 def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = ScenarioParams(),
               airframe_path: str | None = None, autopilot_airframe_path: str | None = None,
               estimator: str = "ekf", sensor_preset: str = "paper", seed: int = 0, instance: int = 0,
-              speed_factor: float = 0.0, extra_autopilot_args: tuple[str, ...] = (),
+              speed_factor: float = 0.0, controller: ControllerConfig = ControllerConfig(),
               cpu: int | None = None, timeout_s: float = 600.0, progress=None) -> FlightResult:
-    """Run both processes for one scenario; returns the merged flight and its metrics."""
+    """Run both processes for one scenario; returns the merged flight and its metrics. The
+    autopilot gets ``params`` and ``controller`` as its flags (ValueError for a controller
+    setting no flag carries)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     py = sys.executable
     sim_cmd = [py, "-m", "sitl.cli", "serve", "--instance", str(instance), "--speed-factor", str(speed_factor),
                "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir)]
     ap_cmd = [py, "-m", "autopilot.app.cli", "run", "--instance", str(instance), "--scenario", scenario,
-              "--estimator", estimator, "--log-dir", str(out_dir), *_params_args(params), *extra_autopilot_args]
+              "--estimator", estimator, "--log-dir", str(out_dir), *SCENARIO_FLAGS.argv(params),
+              *CONTROLLER_FLAGS.argv(controller)]
     if airframe_path:
         sim_cmd += ["--airframe", airframe_path]
     if autopilot_airframe_path or airframe_path:
         ap_cmd += ["--airframe", autopilot_airframe_path or airframe_path]
-    if cpu is not None:  # both on one core: the cheapest lockstep round trips (perf-anchors.md)
+    if cpu is not None:  # both on one core: the cheapest lockstep round trips (docs/px4-reference.md#lockstep-costs)
         sim_cmd += ["--cpu", str(cpu)]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     wall0 = time.perf_counter()
@@ -94,14 +93,9 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
     plant_af = load_airframe(airframe_path)
     script = build_script(scenario, ground_position(ap_af), params)
     data = merge_logs(out_dir, script.tracking)
-    dt = data.t[1] - data.t[0]
-    out = {"scenario": scenario, "seed": seed, "estimator": estimator, "mode": "split",
-           "feedforward": "--no-feedforward" not in extra_autopilot_args,
-           "sim_time_s": float(data.t[-1] + dt), "wall_time_s": wall, "rtf": float((data.t[-1] + dt) / wall)}
-    out.update(metrics(data, plant_af))
-    if estimator == "ekf":
-        out["sensor_preset"] = sensor_preset
-        out.update(estimation_metrics(data))
+    out = run_metrics(data, plant_af, scenario=scenario, seed=seed, estimator=estimator,
+                      feedforward=controller.feedforward, dt=data.t[1] - data.t[0],
+                      wall_time_s=wall, sensor_preset=sensor_preset, mode="split")
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
     return FlightResult(data, out)
 

@@ -20,10 +20,12 @@ import numpy as np
 from coax_sim.scenarios import ScenarioParams
 from coax_model.airframe import load_airframe
 
+from autopilot.commander.arming import Phase
 from autopilot.logger.flight_ulog import write_flight
 
 from coax_sim.launcher import Pair
-from coax_sim.runner import FlightData, estimation_metrics, metrics
+from coax_sim.metrics import estimation_metrics, tracking_metrics
+from coax_sim.runner import FlightData
 from coax_sim.split import merge_logs
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
@@ -165,7 +167,7 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
     af = load_airframe(airframe)
     check = check_flight(out_dir / "sim_truth.npz", scenario, argv, af.rest_height)
     with np.load(out_dir / "autopilot.npz") as ap:
-        flying = ap["t"][ap["phase"] == "flying"]
+        flying = ap["t"][ap["phase"] == Phase.FLYING.value]
     tracking = (float(flying[0]) + SETTLE_S, float(flying[-1])) if len(flying) else (0.0, 0.0)
     data = merge_logs(out_dir, tracking)
     out = {"scenario": scenario, "mode": "split", "via": "mavsdk", "seed": seed, "estimator": estimator,
@@ -175,7 +177,7 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
            "takeoff_alt_err_m": check.alt_err_m, "held_s": check.held_s, "landed": check.landed,
            "disarmed": check.disarmed}
     if len(flying):
-        out.update(metrics(data, af))
+        out.update(tracking_metrics(data, af.servo.tau_max))
         out.update(estimation_metrics(data))
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
     write_flight(data, out_dir / "flight.ulg", {}, {"scenario": scenario, "seed": seed, "estimator": estimator,

@@ -36,8 +36,8 @@ from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPla
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, Health, HomePosition, LandedState, TelemetryAsync
 
-from coax_sim.scenarios import ScenarioParams
-from coax_model.frames import Home, ned_to_geodetic
+from gcs_scripts.defaults import PaperScenario
+from gcs_scripts.geodesy import GeoPoint, tangent_plane_to_lat_lon
 from gcs_scripts.geometry import Waypoint, path_length, segment_lengths
 
 # --- deadline policy -------------------------------------------------------------------------
@@ -62,10 +62,9 @@ ACCEPTANCE_M = 0.3  # default waypoint acceptance radius, m
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
-PAPER = ScenarioParams()
-_SPAN = PAPER.t_end - PAPER.t_start  # duration of the paper's circle, s
-HELIX_TURNS = _SPAN / PAPER.period  # 2.25 turns
-HELIX_CLIMB = PAPER.climb_rate * _SPAN  # 4.5 m
+PAPER = PaperScenario()
+HELIX_TURNS = PAPER.helix_span_s / PAPER.period  # 2.25 turns
+HELIX_CLIMB = PAPER.climb_rate * PAPER.helix_span_s  # 4.5 m
 HELIX_SPEED = math.hypot(2 * math.pi * PAPER.radius / PAPER.period, PAPER.climb_rate)  # m/s: 20 s per turn
 
 
@@ -149,7 +148,7 @@ class State:
 
 
 def health_problems(health: Health | None) -> list[str]:
-    """What keeps the vehicle from being ready to fly (see notes/mavsdk-compat.md section 3)."""
+    """What keeps the vehicle from being ready to fly (docs/px4-reference.md#mavsdk-health-and-pitfalls)."""
     if health is None:
         return ["no health report"]
     checks = {"global position": health.is_global_position_ok, "home": health.is_home_position_ok,
@@ -174,8 +173,8 @@ def format_progress(t: float | None, s: State) -> str:
     return " | ".join(parts)
 
 
-# --- the vehicle -----------------------------------------------------------------------------
-class Vehicle:
+# --- the drone -------------------------------------------------------------------------------
+class Drone:
     """An autopilot with its MAVSDK plugins, a telemetry cache (``state``), the sim clock and
     deadline-guarded waits. Create it with :func:`connect`."""
 
@@ -304,7 +303,7 @@ class Vehicle:
 
 
 # --- connection and flight phases --------------------------------------------------------------
-async def connect(url: str, wall_s: float = CONNECT_WALL_S) -> Vehicle:
+async def connect(url: str, wall_s: float = CONNECT_WALL_S) -> Drone:
     """Listen on url, wait for the first autopilot and its first sim timestamp (each at most
     wall_s wall seconds), and start the telemetry cache."""
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
@@ -316,28 +315,28 @@ async def connect(url: str, wall_s: float = CONNECT_WALL_S) -> Vehicle:
     system = await mavsdk.first_autopilot(timeout_s=wall_s)
     if system is None:
         raise DeadlineError(f"no autopilot heard on {url} within {wall_s:g} s wall")
-    vehicle = Vehicle(mavsdk, system)
-    vehicle.start()
-    await vehicle.wait_clock(wall_s)
-    vehicle.log(f"connected to system {await system.get_system_id()}")
-    return vehicle
+    drone = Drone(mavsdk, system)
+    drone.start()
+    await drone.wait_clock(wall_s)
+    drone.log(f"connected to system {await system.get_system_id()}")
+    return drone
 
 
-async def wait_healthy(v: Vehicle) -> None:
+async def wait_healthy(v: Drone) -> None:
     """Until global position, home and the preflight check are ok and home is known."""
     await v.wait_until(lambda: not health_problems(v.state.health) and v.state.home is not None,
                        HEALTH_SIM_S, "wait for health")
     v.log("healthy: global position, home and preflight checks ok")
 
 
-async def ready(args: argparse.Namespace) -> Vehicle:
+async def ready(args: argparse.Namespace) -> Drone:
     """Connect as the common arguments say and wait for health."""
     v = await connect(args.url, args.connect_timeout)
     await wait_healthy(v)
     return v
 
 
-async def take_off(v: Vehicle, alt: float) -> None:
+async def take_off(v: Drone, alt: float) -> None:
     """Set MIS_TAKEOFF_ALT to alt (m above home), arm, take off, and wait until in the air within
     ALT_TOL_M of alt. Takeoff follows arming at once (PX4 disarms an idle armed vehicle)."""
     await v.call(v.action.set_takeoff_altitude(alt), "set takeoff altitude")
@@ -350,7 +349,7 @@ async def take_off(v: Vehicle, alt: float) -> None:
     v.log(f"at {v.state.alt:.2f} m")
 
 
-async def hold(v: Vehicle, seconds: float) -> None:
+async def hold(v: Drone, seconds: float) -> None:
     """Stay in the air for seconds (sim) where the vehicle is."""
     v.log(f"holding {seconds:g} s")
     end = v.clock.now + seconds
@@ -358,7 +357,7 @@ async def hold(v: Vehicle, seconds: float) -> None:
                        abort=v.airborne_problem)
 
 
-async def land(v: Vehicle) -> None:
+async def land(v: Drone) -> None:
     """Land where the vehicle is and wait until it is on the ground and disarmed."""
     await v.call(v.action.land(), "land")
     v.log("landing")
@@ -368,15 +367,16 @@ async def land(v: Vehicle) -> None:
     v.log("landed and disarmed")
 
 
-async def take_off_hold_land(v: Vehicle, alt: float, seconds: float) -> None:
+async def take_off_hold_land(v: Drone, alt: float, seconds: float) -> None:
     await take_off(v, alt)
     await hold(v, seconds)
     await land(v)
 
 
-def mission_items(points: Sequence[Waypoint], home: Home, speed: float, yaw_deg: float,
+def mission_items(points: Sequence[Waypoint], home: GeoPoint, speed: float, yaw_deg: float,
                   acceptance_m: float, fly_through: bool) -> list[MissionItem]:
-    """MAVSDK waypoints (lat/lon about home, relative altitude) at speed (m/s), heading yaw_deg.
+    """MAVSDK waypoints (lat/lon about home, on its tangent plane; relative altitude) at speed
+    (m/s), heading yaw_deg.
     The acceptance radius (m) must stay below half the shortest leg, or the vehicle could count
     two waypoints as reached at once."""
     shortest = min(segment_lengths(points), default=math.inf)
@@ -384,19 +384,19 @@ def mission_items(points: Sequence[Waypoint], home: Home, speed: float, yaw_deg:
         raise ValueError(f"acceptance radius {acceptance_m:g} m must be in (0, {0.5 * shortest:.3g}) m")
     items = []
     for p in points:
-        lat, lon, _ = ned_to_geodetic((p.north, p.east, 0.0), home)
+        lat, lon = tangent_plane_to_lat_lon(p.north, p.east, home)
         items.append(MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=p.alt,
                                  speed_m_s=speed, is_fly_through=fly_through, loiter_time_s=0.0,
                                  acceptance_radius_m=acceptance_m, yaw_deg=yaw_deg))
     return items
 
 
-async def fly_mission(v: Vehicle, points: Sequence[Waypoint], speed: float, acceptance_m: float,
+async def fly_mission(v: Drone, points: Sequence[Waypoint], speed: float, acceptance_m: float,
                       fly_through: bool) -> None:
     """Upload points as a mission (before arming), take off to the first point's altitude, fly
     the mission, wait until it is finished, land."""
     h = v.state.home
-    items = mission_items(points, Home(h.latitude_deg, h.longitude_deg, h.absolute_altitude_m), speed,
+    items = mission_items(points, GeoPoint(h.latitude_deg, h.longitude_deg, h.absolute_altitude_m), speed,
                           v.state.yaw_deg, acceptance_m, fly_through)
     await v.call(v.mission.upload_mission(MissionPlan(items)), "mission upload", CMD_SIM_S + 0.5 * len(items))
     v.log(f"uploaded {len(items)} waypoints ({path_length(points):.1f} m at {speed:g} m/s)")

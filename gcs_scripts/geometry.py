@@ -17,7 +17,7 @@ class Waypoint(NamedTuple):
 
 
 @dataclass(frozen=True)
-class Helix:
+class HelixPath:
     """An ascending circle starting at ``start``, flown counter-clockwise seen from above
     (north of east first), like the paper's helix: the centre lies ``radius`` west of the start.
 

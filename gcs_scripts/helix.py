@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 
 from gcs_scripts import common
-from gcs_scripts.geometry import Helix, Waypoint
+from gcs_scripts.geometry import HelixPath, Waypoint
 
 POINTS_PER_TURN = 12  # 30 deg apart: 1.04 m legs on the paper's 2 m circle, 7 cm chord sag
 
@@ -28,9 +28,9 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def helix(args: argparse.Namespace) -> Helix:
+def helix(args: argparse.Namespace) -> HelixPath:
     """The helix the arguments describe, starting above home at --alt."""
-    return Helix(args.radius, args.turns, args.climb, Waypoint(0.0, 0.0, args.alt))
+    return HelixPath(args.radius, args.turns, args.climb, Waypoint(0.0, 0.0, args.alt))
 
 
 async def run(args: argparse.Namespace) -> None:

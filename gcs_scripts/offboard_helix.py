@@ -19,7 +19,7 @@ from mavsdk.asyncio.plugins.offboard import AccelerationNed, PositionNedYaw, Vel
 from mavsdk.asyncio.plugins.telemetry import FlightMode
 
 from gcs_scripts import common
-from gcs_scripts.geometry import Helix, Waypoint
+from gcs_scripts.geometry import HelixPath, Waypoint
 
 SETPOINT_HZ = 20.0  # sim time
 SETTLE_S = 3.0  # s (sim) the end point is held before leaving Offboard
@@ -36,7 +36,7 @@ def next_tick(t0: float, now: float, period: float) -> float:
     return t0 + (math.floor((now - t0) / period) + 1) * period
 
 
-def setpoint(path: Helix, elapsed: float, duration: float, yaw_deg: float
+def setpoint(path: HelixPath, elapsed: float, duration: float, yaw_deg: float
              ) -> tuple[PositionNedYaw, VelocityNedYaw, AccelerationNed]:
     """The position, velocity and acceleration setpoint elapsed s into a helix flown at constant
     speed in duration s (held at rest at the end), by central differences along the path."""
@@ -55,7 +55,7 @@ def setpoint(path: Helix, elapsed: float, duration: float, yaw_deg: float
             AccelerationNed(north_m_s2=acc[0], east_m_s2=acc[1], down_m_s2=-acc[2]))
 
 
-async def stream_helix(v: common.Vehicle, path: Helix, speed: float, yaw_deg: float) -> None:
+async def stream_helix(v: common.Drone, path: HelixPath, speed: float, yaw_deg: float) -> None:
     """Enter Offboard at the path's start, stream it at SETPOINT_HZ, hold the end, leave to Hold."""
     duration = path.length / speed
     await v.call(v.offboard.set_position_velocity_acceleration_ned(*setpoint(path, 0.0, duration, yaw_deg)), "first setpoint")
@@ -79,7 +79,7 @@ async def run(args: argparse.Namespace) -> None:
     if v.state.ned is None:
         raise common.FlightError("no LOCAL_POSITION_NED from the vehicle: the helix needs its NED position")
     north, east, _ = v.state.ned
-    path = Helix(args.radius, args.turns, args.climb, Waypoint(north, east, args.alt))
+    path = HelixPath(args.radius, args.turns, args.climb, Waypoint(north, east, args.alt))
     await stream_helix(v, path, args.speed, v.state.yaw_deg)
     await common.land(v)
 

@@ -10,23 +10,30 @@ import argparse
 import logging
 import signal
 import sys
+from typing import TYPE_CHECKING
 
-from coax_model.airframe import load_airframe
 from coax_cli.command import run_command
-
+from coax_cli.flags import ConfigFlags, Flag
+from coax_model.airframe import load_airframe
 from sitl.open_loop import OUTPUT_COLUMNS, open_loop
 from sitl.plant import PlantOptions
+
+if TYPE_CHECKING:
+    from sitl.hil_server import HilServer
+
+PLANT_FLAGS = ConfigFlags(PlantOptions, {
+    "ideal_actuators": Flag("no rotor lag, no saturation"), "ground": Flag("no ground contact"),
+    "dt": Flag("integration step, s (default: the airframe's physics rate)")})
 
 
 def _open_loop(args: argparse.Namespace) -> int:
     airframe = load_airframe(args.airframe)
-    options = PlantOptions(ideal_actuators=args.ideal_actuators, ground=not args.no_ground, dt=args.dt)
-    plant, final = open_loop(args.inputs, airframe, options, args.x0, args.out)
+    plant, final = open_loop(args.inputs, airframe, PLANT_FLAGS.build(args), args.x0, args.out)
     if args.out:
         print(f"wrote {args.out}")
     else:
         values = [plant.t, *final[:16], *plant.applied_inputs(), plant.energy()]
-        for name, v in zip(OUTPUT_COLUMNS, values):
+        for name, v in zip(OUTPUT_COLUMNS, values, strict=True):
             print(f"{name:>12} = {v:.15g}")
     return 0
 
@@ -42,21 +49,44 @@ def _serve(args: argparse.Namespace) -> int:
     airframe = load_airframe(args.airframe)
     _warm_up(airframe, args.sensor_preset)
     core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset)
+    stopper = _StopOnSignal()
+    previous = {sig: signal.signal(sig, stopper) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        server = HilServer(core, instance=args.instance, host=args.host, port=args.port, udp_port=args.udp,
-                           speed_factor=args.speed_factor, reply_timeout=args.reply_timeout,
-                           max_time_s=args.max_time, truth_log=TruthLog() if args.log_dir else None)
-    except OSError as e:  # e.g. the port is taken
-        raise ValueError(f"cannot open the simulator link: {e.strerror or e}") from None
-    previous = {sig: signal.signal(sig, lambda *_: server.stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        server.serve()
+        try:
+            server = HilServer(core, instance=args.instance, host=args.host, port=args.port, udp_port=args.udp,
+                               speed_factor=args.speed_factor, reply_timeout=args.reply_timeout,
+                               max_time_s=args.max_time, truth_log=TruthLog() if args.log_dir else None)
+        except OSError as e:  # e.g. the port is taken
+            raise ValueError(f"cannot open the simulator link: {e.strerror or e}") from None
+        stopper.attach(server)
+        try:
+            server.serve()
+        finally:
+            if args.log_dir:
+                print(f"coax-sitl: wrote {write_outputs(server, args.log_dir)}/sim_truth.npz", file=sys.stderr)
     finally:
         for sig, h in previous.items():
             signal.signal(sig, h)
-        if args.log_dir:
-            print(f"coax-sitl: wrote {write_outputs(server, args.log_dir)}/sim_truth.npz", file=sys.stderr)
     return 0
+
+
+class _StopOnSignal:
+    """The SIGINT/SIGTERM handler, installed before the port is bound: a Ctrl-C that comes as
+    soon as the port answers (or before) stops the server cleanly instead of a traceback."""
+
+    def __init__(self) -> None:
+        self.server: HilServer | None = None
+        self.requested = False
+
+    def __call__(self, *_: object) -> None:
+        self.requested = True
+        if self.server is not None:
+            self.server.stop()
+
+    def attach(self, server: HilServer) -> None:
+        self.server = server
+        if self.requested:
+            server.stop()
 
 
 def _warm_up(airframe, preset: str) -> None:
@@ -110,9 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     ol.add_argument("--out", metavar="OUT.csv", help="one row per step; without it only the final state is printed")
     ol.add_argument("--airframe", metavar="F", help="airframe TOML (default: the paper's)")
     ol.add_argument("--x0", metavar="NAME=V,...", help='initial state overrides, e.g. "z=10,phi=0.1"')
-    ol.add_argument("--ideal-actuators", action="store_true", help="no rotor lag, no saturation")
-    ol.add_argument("--no-ground", action="store_true", help="no ground contact")
-    ol.add_argument("--dt", type=float, help="integration step, s (default: the airframe's physics rate)")
+    PLANT_FLAGS.add_to(ol)
     ol.set_defaults(func=_open_loop)
     return ap
 

@@ -1,10 +1,10 @@
-"""The simulator core: plant + sensors + actuator interface of one vehicle, stepped per sensor
-period. A plain object, no sockets, no clock: ``sitl.hil_server`` wraps it in the PX4
-simulator link, and an in-process runner can drive the very same object.
+"""The simulator core: plant + sensors + battery + actuator interface of one vehicle, stepped
+per sensor period. A plain object, no sockets, no clock: ``sitl.hil_server`` wraps it in the
+PX4 simulator link, and an in-process runner can drive the very same object.
 
 One sensor period (1 / IMU rate, 4 ms by default) is::
 
-    samples, truth = core.sensor_step()   # the samples due now (SensorSuite order) + truth
+    samples, truth = core.sensor_step()   # the samples due now (SensorSuite order, battery) + truth
     ...                                   # send them; get a command back
     core.apply(cmd, armed)                # [tau_p, tau_r, w1, w2] held for the period
     core.advance()                        # the 1 kHz physics substeps of one period
@@ -14,6 +14,10 @@ and the servos do what the airframe's ``[servo] disarmed`` says: ``"hold"`` (def
 both hinges at centre with the servo's own position loop, tau = -disarmed_kp angle -
 disarmed_kd rate, re-evaluated at every physics step and clipped to tau_max by the plant;
 ``"free"`` applies no torque. Until the first ``apply`` the vehicle is disarmed.
+
+The battery (``sitl.battery``) is drained at every tick by the rotor speeds the plant has (the
+rotor states, not the command) and reported as a BatterySample every ``battery_every`` ticks
+(about ``STATUS_RATE_HZ``), from tick 0; it draws no random numbers and feeds nothing back.
 """
 from __future__ import annotations
 
@@ -21,9 +25,10 @@ import numpy as np
 
 from coax_model.airframe import Airframe
 from coax_model.airframes.presets import sensor_config
+from coax_model.dynamics import hover_input
 from coax_model.frames import Home
 from coax_model.samples import TruthSample
-
+from sitl.battery import STATUS_RATE_HZ, BatteryModel
 from sitl.plant import Plant, PlantOptions
 from sitl.sensors import SensorSuite, truth_from_plant
 
@@ -55,6 +60,8 @@ class SimulatorCore:
         s = airframe.servo
         self._hold = s.disarmed == "hold"
         self._kp, self._kd = s.disarmed_kp, s.disarmed_kd
+        self.battery = BatteryModel(airframe.battery, airframe.total_mass, float(hover_input(airframe)[2]))
+        self.battery_every = max(1, round(self.rate_hz / STATUS_RATE_HZ))
         self.tick = 0
         self.armed = False
         self.command = np.zeros(4)  # [tau_p, tau_r, w1, w2] held while armed
@@ -76,14 +83,18 @@ class SimulatorCore:
         return self.plant.state
 
     def sensor_step(self, want_truth: bool = True) -> tuple[list, TruthSample | None]:
-        """The sensor samples due at this tick (SensorSuite order: IMU, servo, baro, mag, GPS;
-        [] without sensors) and the truth they were taken from (None without sensors when
-        ``want_truth`` is False: it costs a model evaluation)."""
+        """The samples due at this tick (SensorSuite order: IMU, servo, baro, mag, GPS; none
+        without sensors; then the BatterySample when due) and the truth they were taken from
+        (None without sensors when ``want_truth`` is False: it costs a model evaluation)."""
         if self._sensed:
             raise RuntimeError(f"sensor_step() called twice at tick {self.tick}; call advance() first")
         need = want_truth or self.sensors is not None
         truth = truth_from_plant(self.plant) if need else None
-        samples = self.sensors.update(truth) if self.sensors is not None else []
+        samples = self.sensors.update(truth) if self.sensors is not None and truth is not None else []
+        t, state = self.t, self.plant.state
+        self.battery.update(t, float(state[16]), float(state[17]))
+        if self.tick % self.battery_every == 0:
+            samples.append(self.battery.sample(t))
         self._sensed = True
         return samples, truth
 
@@ -157,4 +168,4 @@ class TruthLog:
                 "armed": a[:, 27].astype(bool)}
 
     def save(self, path) -> None:
-        np.savez_compressed(path, **self.arrays())
+        np.savez_compressed(path, **self.arrays())  # type: ignore[arg-type]  # numpy's stub: **kwds as bool

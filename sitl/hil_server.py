@@ -8,15 +8,13 @@
   then sends each step as one datagram to it.
 
 Per sensor step the simulator sends one buffer: [HIL_STATE_QUATERNION] [HIL_GPS] [DEBUG_VECT
-SERVO_ENC] HIL_SENSOR (id 0, closes the step). Lockstep: it then advances the physics by one
-sensor period only once a HIL_ACTUATOR_CONTROLS with time_usec >= that HIL_SENSOR's has
-arrived; until the first one on a connection it free-runs with zero commands (disarmed), paced
-at ``speed_factor`` x wall time (1 x when speed_factor is 0). In lockstep, ``speed_factor`` S > 0
-paces sim time to S x wall time, and 0 runs as fast as the replies come.
+SERVO_ENC] [BATTERY_STATUS] HIL_SENSOR (id 0, closes the step). When a step advances (lockstep
+on the replies' time_usec, free-run until the first reply, pacing to ``speed_factor``, when the
+autopilot counts as gone) is ``sitl.pacing.Pacer``'s decision; this module does the sockets.
 
-Autopilot gone (socket closed, or ``reply_timeout`` s of wall time without any reply in
-lockstep; replies to earlier steps, e.g. an autopilot catching up on a free-run backlog, count): the vehicle is held (no physics step), it is logged, and the next autopilot that
-connects continues the same flight from the unanswered step (the same bytes are resent).
+Autopilot gone (socket closed, or the pacer's reply timeout): the vehicle is held (no physics
+step), it is logged, and the next autopilot that connects continues the same flight from the
+unanswered step (the same bytes are resent).
 ``stop()`` (signal handlers call it) ends ``serve()`` within about 0.1 s and closes every socket.
 """
 from __future__ import annotations
@@ -31,10 +29,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from coax_link import wire
-
 from sitl.core import SimulatorCore, TruthLog
+from sitl.pacing import Action, Pacer
 
 log = logging.getLogger("coax_sitl.hil_server")
 
@@ -42,7 +41,6 @@ POLL_S = 0.1  # socket timeout slice: how quickly stop() is noticed
 HEARTBEAT_WAIT_S = 30.0  # a connected peer must send its HEARTBEAT within this (TCP)
 UDP_PROBE_S = 0.5
 LOG_EVERY_S = 5.0  # rate limit of the clip / reject warnings
-MAV_RESULT_ACCEPTED, MAV_RESULT_UNSUPPORTED, MAV_RESULT_FAILED = 0, 3, 4
 
 
 class _Gone(Exception):
@@ -71,7 +69,7 @@ class _TcpLink:
         while not stopping():
             try:
                 conn, addr = self.srv.accept()
-            except (socket.timeout, BlockingIOError):
+            except (TimeoutError, BlockingIOError):
                 continue
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             conn.settimeout(POLL_S)
@@ -98,21 +96,27 @@ class _TcpLink:
                 self.close_peer()
         return None
 
+    def _peer(self) -> socket.socket:
+        if self.conn is None:
+            raise _Gone("not connected")
+        return self.conn
+
     def send(self, data: bytes) -> None:
         try:
-            self.conn.sendall(data)
-        except socket.timeout:
+            self._peer().sendall(data)
+        except TimeoutError:
             raise _Gone("send blocked: the autopilot does not read") from None
         except OSError as e:
             raise _Gone(f"send failed: {e.strerror or e}") from None
 
     def recv(self, timeout: float) -> bytes | None:
+        conn = self._peer()
         if timeout != self._timeout:
-            self.conn.settimeout(max(timeout, 1e-4))
+            conn.settimeout(max(timeout, 1e-4))
             self._timeout = timeout
         try:
-            data = self.conn.recv(65536)
-        except socket.timeout:
+            data = conn.recv(65536)
+        except TimeoutError:
             return None
         except OSError as e:
             raise _Gone(f"connection error: {e.strerror or e}") from None
@@ -179,7 +183,7 @@ class _UdpLink:
             self._timeout = timeout
         try:
             return self.sock.recv(65536)
-        except socket.timeout:
+        except TimeoutError:
             return None
         except OSError as e:  # ConnectionRefusedError: nobody on the autopilot's port
             raise _Gone(f"autopilot port unreachable ({e.strerror or e})") from None
@@ -205,14 +209,9 @@ class HilServer:
                  port: int | None = None, udp_port: int | None = None, speed_factor: float = 0.0,
                  reply_timeout: float = 1.0, truth_interval_us: int = 0, max_time_s: float | None = None,
                  truth_log: TruthLog | None = None):
-        if speed_factor < 0 or not math.isfinite(speed_factor):
-            raise ValueError(f"speed factor must be >= 0 (got {speed_factor})")
-        if reply_timeout <= 0:
-            raise ValueError(f"reply timeout must be positive (got {reply_timeout})")
         self.core = core
         self.scaling = wire.ActuatorScaling.from_airframe(core.airframe)
-        self.speed_factor = float(speed_factor)
-        self.reply_timeout = float(reply_timeout)
+        self.pacer = Pacer(speed_factor, reply_timeout, core.period_us)
         self.max_time_s = max_time_s
         self.truth_log = truth_log
         self._stopping = False
@@ -223,12 +222,11 @@ class HilServer:
         self._bundle_usec = -1
         self._cmd = np.zeros(4)
         self._armed = False
-        self._reply_usec = -1
-        self._got_actuator = False
         self._last_warn = {"clip": -math.inf, "nan": -math.inf}
         self.stats = {"steps": 0, "lockstep_steps": 0, "free_steps": 0, "connections": 0, "holds": 0,
                       "clipped_values": 0, "clipped_msgs": 0, "rejected_nan": 0, "actuator_msgs": 0,
                       "bad_data": 0}
+        self._link: _TcpLink | _UdpLink
         if udp_port is not None:
             self._link = _UdpLink(host, int(udp_port))
         else:
@@ -251,7 +249,7 @@ class HilServer:
         gc.freeze()  # the start-up objects (imports, JIT) leave the collector's scans: steadier steps
         log.info("simulator on %s: airframe %s, sensors %s, %d Hz sensor step, %d physics substeps, "
                  "speed factor %g", self._link.describe, self.core.airframe.name, self.core.sensor_config.preset,
-                 self.core.rate_hz, self.core.substeps, self.speed_factor)
+                 self.core.rate_hz, self.core.substeps, self.pacer.speed_factor)
         try:
             while not self._stopping:
                 rx = wire.new_mavlink(0, 0, fast=True)  # a fresh parser per connection
@@ -280,18 +278,13 @@ class HilServer:
 
     # --- one connection ---------------------------------------------------------------------
     def _session(self, rx, first: list) -> None:
-        core, link = self.core, self._link
-        period = core.period
-        self._reply_usec = -1
-        self._got_actuator = False
+        core, link, pacer = self.core, self._link, self.pacer
         self._cmd[:] = 0.0
         self._armed = False  # free-run with zero commands until this connection's first reply
+        now = time.monotonic()
+        pacer.begin(now, core.time_usec)
         for m in first:
-            self._handle(m)
-        pace = self.speed_factor
-        free_pace = pace if pace > 0 else 1.0
-        wall0, sim0 = time.monotonic(), core.t
-        reply_timeout = self.reply_timeout
+            self._handle(m, now)
         stats = self.stats
         parse = rx.parse_buffer
         handle = self._handle
@@ -300,51 +293,34 @@ class HilServer:
                 log.info("reached max time %.3f s", core.t)
                 self._stopping = True
                 return
-            if self._bundle is None:
-                self._make_bundle()
-            link.send(self._bundle)
-            t_us = self._bundle_usec
-            lockstep = self._got_actuator
+            bundle = self._bundle if self._bundle is not None else self._make_bundle()
+            link.send(bundle)
             now = time.monotonic()
-            deadline = now + reply_timeout if lockstep else wall0 + (core.t + period - sim0) / free_pace
-            polled = False  # read the socket at least once per step, also when the free-run is behind its pace
-            while self._reply_usec < t_us:
-                remaining = deadline - now
-                if remaining <= 0.0 and polled:
-                    if self._got_actuator:
-                        if lockstep:
-                            raise _Gone(f"no HIL_ACTUATOR_CONTROLS for {reply_timeout:g} s")
-                        lockstep = True  # the first reply came during the free-run: now wait for ours
-                        deadline = now + reply_timeout
-                        continue
-                    break  # free-run: advance with the current (zero, disarmed) command
-                data = link.recv(min(max(remaining, 0.0), POLL_S))
-                polled = True
+            pacer.sent(self._bundle_usec, now)
+            action, wait = pacer.next(now)
+            while action is Action.WAIT:
+                data = link.recv(min(wait, POLL_S))
                 now = time.monotonic()
                 if data is not None:
-                    before = self._reply_usec
                     for m in parse(data) or ():
-                        handle(m)
-                    if lockstep and self._reply_usec > before:  # replies to earlier steps (a free-run
-                        deadline = now + reply_timeout  # backlog being caught up): the autopilot is there
+                        handle(m, now)
                 if self._stopping:
                     return
-            if self._reply_usec >= t_us:
-                stats["lockstep_steps"] += 1
-            else:
-                stats["free_steps"] += 1
+                action, wait = pacer.next(now)
+            if action is Action.GONE:
+                raise _Gone(f"no HIL_ACTUATOR_CONTROLS for {pacer.reply_timeout:g} s")
+            stats["lockstep_steps" if action is Action.LOCKSTEP else "free_steps"] += 1
             core.apply(self._cmd, self._armed)
             if self.truth_log is not None:
                 self.truth_log.record(core)
             core.advance()
             stats["steps"] += 1
             self._bundle = None
-            if pace > 0.0 and self._got_actuator:
-                delay = wall0 + (core.t - sim0) / pace - time.monotonic()
-                if delay > 0.0:
-                    time.sleep(delay)
+            delay = pacer.sleep_s(core.time_usec, time.monotonic())
+            if delay > 0.0:
+                time.sleep(delay)
 
-    def _make_bundle(self) -> None:
+    def _make_bundle(self) -> bytes:
         core = self.core
         samples, truth = core.sensor_step()
         t_us = core.time_usec
@@ -356,18 +332,18 @@ class HilServer:
                 self._truth_next = t_us + iv
         self._bundle = wire.step_frames(self._tx, samples, truth if send_truth else None, core.home)
         self._bundle_usec = t_us
+        return self._bundle
 
     # --- incoming messages --------------------------------------------------------------------
-    def _handle(self, m) -> None:
+    def _handle(self, m, now: float) -> None:
+        """One message from the autopilot, received at wall time now."""
         mid = m.get_msgId()
         if mid == wire.MSG_HIL_ACTUATOR_CONTROLS:
             self.stats["actuator_msgs"] += 1
-            if not self._got_actuator:
-                self._got_actuator = True
+            if not self.pacer.lockstep:
                 log.info("first HIL_ACTUATOR_CONTROLS (time_usec %d) at t = %.3f s: lockstep", m.time_usec,
                          self.core.t)
-            if m.time_usec > self._reply_usec:
-                self._reply_usec = m.time_usec
+            self.pacer.reply(m.time_usec, now)
             try:
                 c = wire.decode_actuator_controls(m, self.scaling)
             except wire.WireError as e:
@@ -395,11 +371,11 @@ class HilServer:
                 self._truth_next = self.core.time_usec
                 log.info("HIL_STATE_QUATERNION interval set to %s", "off" if iv < 0 else
                          "every step" if iv == 0 else f"{int(round(iv))} us")
-                result = MAV_RESULT_ACCEPTED
+                result = mavlink.MAV_RESULT_ACCEPTED
             else:
-                result = MAV_RESULT_FAILED  # no such stream here
+                result = mavlink.MAV_RESULT_FAILED  # no such stream here
         else:
-            result = MAV_RESULT_UNSUPPORTED
+            result = mavlink.MAV_RESULT_UNSUPPORTED
         ack = wire.encode_command_ack(m.command, result, m.get_srcSystem(), m.get_srcComponent())
         self._link.send(wire.pack(self._tx, ack))
 

@@ -6,24 +6,25 @@ import sys
 
 import numpy as np
 
-from coax_model.airframe import load_airframe
+from autopilot.flight.control.design import closed_loop_eigenvalues, design
+from autopilot.parameters import param_values
 from coax_cli.command import run_command
-
-from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design
+from coax_cli.flight_flags import CONTROLLER_FLAGS, DESIGN_FLAGS, SCENARIO_FLAGS, add_estimator_flag
+from coax_model.airframe import load_airframe
 
 
 def _gains(args: argparse.Namespace) -> int:
     af = load_airframe(args.airframe)
-    cfg = ControllerConfig(rate_hz=args.rate, delay_samples=args.delay_samples,
-                           integral=not args.no_integral, rotor_lag=not args.no_rotor_lag)
+    cfg = DESIGN_FLAGS.build(args)
     d = design(af, cfg)
-    eig = closed_loop_eigenvalues(d, args.delay_samples)
+    eig = closed_loop_eigenvalues(d, cfg.delay_samples)
     worst = eig[np.argmax(np.abs(eig))]
-    print(f"airframe {af.name} ({af.source}); controller {args.rate:g} Hz, design delay {args.delay_samples}")
+    print(f"airframe {af.name} ({af.source}); controller {cfg.rate_hz:g} Hz, design delay {cfg.delay_samples}")
     print(f"design state: 16 rigid-body + {d.n_plant - 16} rotor-speed + {d.n_int} integral"
           f" + {4 * d.delay_samples} delayed-command = {d.K.shape[1]}")
+    verdict = "stable" if abs(worst) < 1 else "UNSTABLE"
     print(f"largest closed-loop eigenvalue |z| = {abs(worst):.6f} "
-          f"({abs(np.angle(worst)) * args.rate / (2 * np.pi):.2f} Hz) -> {'stable' if abs(worst) < 1 else 'UNSTABLE'}")
+          f"({abs(np.angle(worst)) * cfg.rate_hz / (2 * np.pi):.2f} Hz) -> {verdict}")
     with np.printoptions(precision=4, suppress=True, linewidth=200):
         print("K (rows tau_p, tau_r, w1, w2) =")
         print(d.K)
@@ -31,24 +32,21 @@ def _gains(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import dataclasses
     import signal
     import time
     from pathlib import Path
 
-    from coax_link.wire import TCP_BASE_PORT
-
-    from autopilot.flight.stack import FlightStack
-    from coax_model.frames import Home
-
-    from autopilot.logger.flight_log import AutopilotLog, SensorLog
     from autopilot.app.compose import GcsLoop, build_vehicle
     from autopilot.app.hil_client import HilClient, ScenarioPilot
     from autopilot.app.warmup import warm_up
-    from autopilot.mavlink.params import ParamStore, default_params_path
+    from autopilot.flight.stack import FlightStack
+    from autopilot.logger.flight_log import AutopilotLog, SensorLog
     from autopilot.mavlink.link import GCS
+    from autopilot.mavlink.params import ParamStore, default_params_path
     from autopilot.mavlink.udp import open_links
-    from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
+    from coax_link.wire import TCP_BASE_PORT
+    from coax_model.frames import Home
+    from coax_sim.scenarios import ScenarioDriver, build_script, ground_position
 
     af = load_airframe(args.airframe)
     sim = args.sim or f"tcp:127.0.0.1:{TCP_BASE_PORT + args.instance}"
@@ -56,14 +54,13 @@ def _run(args: argparse.Namespace) -> int:
     host, _, port = hostport.rpartition(":")
     if proto != "tcp" or not host or not port.isdigit():
         raise ValueError(f"--sim must look like tcp:HOST:PORT, got {sim!r}")
-    ctl = ControllerConfig(feedforward=not args.no_feedforward, integral=not args.no_integral,
-                           delay_samples=args.delay_samples)
+    ctl = CONTROLLER_FLAGS.build(args)
     endpoints: dict = {}
     tap = None
     if args.scenario:
         stack = FlightStack(af, ctl, estimator=args.estimator)
-        params = ScenarioParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ScenarioParams)})
-        pilot = ScenarioPilot(stack, ScenarioDriver(stack, build_script(args.scenario, ground_position(af), params)))
+        script = build_script(args.scenario, ground_position(af), SCENARIO_FLAGS.build(args))
+        pilot = ScenarioPilot(stack, ScenarioDriver(stack, script))
     else:  # a MAVLink vehicle on the GCS and API links, flown by whoever connects
         store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
         vehicle, module = build_vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
@@ -79,11 +76,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.log_dir:
         from autopilot.logger.flight_ulog import FlightUlog
         Path(args.log_dir).mkdir(parents=True, exist_ok=True)
-        values = {n: store[n] for n in store.names} if not args.scenario else {
-            "COAX_FF_EN": int(ctl.feedforward), "COAX_INT_EN": int(ctl.integral)}
-        ulog = FlightUlog(Path(args.log_dir) / "autopilot.ulg", values,
-                          {"scenario": args.scenario or "gcs", "estimator": args.estimator, "process": "coax-autopilot"},
-                          airframe=af)
+        values = param_values(ctl) if args.scenario else dict(store)
+        info = {"scenario": args.scenario or "gcs", "estimator": args.estimator, "process": "coax-autopilot"}
+        ulog = FlightUlog(Path(args.log_dir) / "autopilot.ulg", values, info, airframe=af)
         if not args.scenario:
             store.subscribe(ulog.param)
         log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s), ulog=ulog)
@@ -118,16 +113,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     g = sub.add_parser("gains", help="design the LQR for an airframe and print the gain and stability")
     g.add_argument("--airframe", metavar="F", help="airframe TOML (default: the paper's)")
-    g.add_argument("--rate", type=float, default=250.0, help="controller rate, Hz")
-    g.add_argument("--delay-samples", type=int, choices=(0, 1), default=0)
-    g.add_argument("--no-integral", action="store_true")
-    g.add_argument("--no-rotor-lag", action="store_true")
+    DESIGN_FLAGS.add_to(g)
     g.set_defaults(func=_gains)
 
-    import dataclasses
-
-    from autopilot.flight.stack import ESTIMATORS
-    from coax_sim.scenarios import SCENARIOS, ScenarioParams
+    from coax_sim.scenarios import SCENARIOS
     r = sub.add_parser("run", help="the flight-stack process: connect to coax-sitl and fly",
                        description="Connect to the simulator (PX4 simulator protocol, lockstep) and run the "
                                    "flight stack; with --scenario, fly that scenario and exit when landed; "
@@ -136,20 +125,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--sim", metavar="tcp:HOST:PORT", help="simulator address (default tcp:127.0.0.1:4560+instance)")
     r.add_argument("--instance", type=int, default=0)
     r.add_argument("--airframe", metavar="F", help="the autopilot's airframe file (default: the paper's)")
-    r.add_argument("--estimator", choices=ESTIMATORS, default="ekf")
+    add_estimator_flag(r, "ekf")
     r.add_argument("--scenario", choices=SCENARIOS)
     r.add_argument("--log-dir", metavar="DIR")
     r.add_argument("--gcs-host", default="127.0.0.1",
                    help="address the GCS (18570+i) and API (14580+i) links bind to; 0.0.0.0 opens them up")
     r.add_argument("--params-file", metavar="F",
                    help="where parameters persist (default: per instance, under $COAX_SITL_DATA or ~/.local/share)")
-    r.add_argument("--no-feedforward", action="store_true")
-    r.add_argument("--no-integral", action="store_true")
-    r.add_argument("--delay-samples", type=int, choices=(0, 1), default=0)
-    defaults = ScenarioParams()
-    for f in dataclasses.fields(ScenarioParams):
-        r.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(defaults, f.name),
-                       help=argparse.SUPPRESS)
+    CONTROLLER_FLAGS.add_to(r)
+    SCENARIO_FLAGS.add_to(r, hidden=True)  # coax-sim fly --mode split passes them
     r.set_defaults(func=_run)
     return ap
 

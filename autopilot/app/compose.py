@@ -2,41 +2,52 @@
 the vehicle is put together from the airframe and the parameters.
 
 Per step at sim time t: the sensor samples go to the flight stack (and the MAVLink module,
-for GPS_RAW_INT), the UDP links are read and their messages handled, the vehicle steps, the
+for GPS_RAW_INT and the battery estimate), the UDP links are read and their messages handled, the vehicle steps, the
 module runs its streams, and the queued messages are sent. Everything is in sim time.
 """
 from __future__ import annotations
 
-import dataclasses
-
-from autopilot.battery import BatteryConfig
+from autopilot.flight.battery import BatteryConfig, BatteryEstimator
 from autopilot.flight.control.design import ControllerConfig, design
 from autopilot.flight.stack import FlightStack
 from autopilot.mavlink.link import MavlinkModule
-from autopilot.mavlink.params import (CONTROLLER_PARAMS, EKF_SWITCH_PARAMS, ParamStore, controller_switches,
-                                      estimator_switches, weights_from)
-from autopilot.commander.vehicle import Vehicle
+from autopilot.flight.state_estimate import AidingConfig
+from autopilot.mavlink.params import ParamStore
+from autopilot.parameters import configured, declared
+from autopilot.commander.commander import Commander
+from autopilot.commander.config import CommanderConfig
+from autopilot.commander.events import Events
+from autopilot.navigator.config import NavigatorConfig
+from autopilot.navigator.navigator import Navigator
 from coax_link import wire
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
 
 
+CONTROLLER_PARAMS = frozenset(d.name for d in declared(ControllerConfig))  # a change needs a new LQR design
+AIDING_PARAMS = frozenset(d.name for d in declared(AidingConfig))
+BATTERY_PARAMS = frozenset(d.name for d in declared(BatteryConfig))
+
+
 def controller_config(params, base: ControllerConfig = ControllerConfig()) -> ControllerConfig:
     """The controller as the parameters set it (LQR weights, feedforward, integral)."""
-    return dataclasses.replace(base, weights=weights_from(params), **controller_switches(params))
+    return configured(base, params)
 
 
 def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
-                  base: ControllerConfig = ControllerConfig(), home: Home = Home()) -> tuple[Vehicle, MavlinkModule]:
-    """The flight stack, the vehicle (modes, missions) and its MAVLink module. A change of an
-    LQR weight or switch redesigns the controller (one whose design fails is refused); the
-    COAX_EKF_* switches choose the EKF's aiding sensors."""
+                  base: ControllerConfig = ControllerConfig(), home: Home = Home()) -> tuple[Commander, MavlinkModule]:
+    """The flight stack, the navigator (missions, modes), the commander that drives them (the
+    vehicle's entry point: commands, ``step``) and its MAVLink module. A change of an LQR weight
+    or switch redesigns the controller (one whose design fails is refused); the COAX_EKF_*
+    switches choose the EKF's aiding sensors; the BAT_* parameters describe the pack to the
+    battery estimate; a commander or navigator parameter gives it a new config."""
     stack = FlightStack(airframe, controller_config(params, base), estimator=estimator, home=home)
-    vehicle = Vehicle(stack, params, home)
-    battery = BatteryConfig(cells=params["BAT_N_CELLS"], capacity_mah=params["BAT_CAPACITY"],
-                            v_charged=params["BAT_V_CHARGED"], v_empty=params["BAT_V_EMPTY"],
-                            v_load_drop=params["BAT_V_LOAD_DROP"])  # the pack as the parameters describe it at start
-    module = MavlinkModule(vehicle, params, wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID), battery=battery)
+    events = Events()
+    navigator = Navigator(stack, configured(NavigatorConfig, params), home, events)
+    commander = Commander(stack, navigator, configured(CommanderConfig, params), events)
+    battery = BatteryEstimator(configured(BatteryConfig, params))
+    mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
+    module = MavlinkModule(commander, params, mav, battery=battery)
 
     def check(name: str, candidate) -> str | None:
         if name not in CONTROLLER_PARAMS:
@@ -49,34 +60,46 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
 
     def fusion() -> None:
         if stack.estimator is not None:
-            stack.estimator.set_fusion(**estimator_switches(params))
+            stack.estimator.set_fusion(configured(AidingConfig, params))
 
     def changed(name: str, _value) -> None:
         if name in CONTROLLER_PARAMS:
             stack.controller.redesign(airframe, controller_config(params, base))
-        elif name in EKF_SWITCH_PARAMS.values():
+        elif name in AIDING_PARAMS:
             fusion()
+        elif name in BATTERY_PARAMS:
+            battery.config = configured(BatteryConfig, params)
+
+    commander_params = frozenset(d.name for d in declared(CommanderConfig))
+    navigator_params = frozenset(d.name for d in declared(NavigatorConfig))
+
+    def reconfigure(name: str, _value) -> None:
+        if name in commander_params:
+            commander.config = configured(commander.config, params)
+        elif name in navigator_params:
+            navigator.config = configured(navigator.config, params)
 
     fusion()
 
     params.add_validator(check)
     params.subscribe(changed)
-    return vehicle, module
+    params.subscribe(reconfigure)
+    return commander, module
 
 
 class GcsLoop:
     """The vehicle as the lockstep client's pilot, with its UDP links (``endpoints``: link id
-    -> UdpEndpoint): per step the links are read and handled, the vehicle steps, the module
+    -> UdpEndpoint): per step the links are read and handled, the commander steps, the module
     runs its streams and the queued messages go out. Runs until stopped (``done`` never)."""
 
     done = False
 
-    def __init__(self, vehicle: Vehicle, module: MavlinkModule, endpoints: dict):
-        self.vehicle, self.module, self.endpoints = vehicle, module, endpoints
+    def __init__(self, commander: Commander, module: MavlinkModule, endpoints: dict):
+        self.commander, self.module, self.endpoints = commander, module, endpoints
 
     @property
     def mode(self):
-        return self.vehicle.mode
+        return self.commander.mode
 
     def step(self, t: float, samples: list):
         module = self.module
@@ -85,7 +108,7 @@ class GcsLoop:
         for link, ep in self.endpoints.items():
             for msg in ep.receive():
                 module.handle(link, msg, t)
-        cmd = self.vehicle.step(t)
+        cmd = self.commander.step(t)
         module.update(t, cmd)
         for link, msg in module.drain():
             self.endpoints[link].send(msg)

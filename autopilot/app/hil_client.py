@@ -2,9 +2,10 @@
 of the simulator's port 4560 + i) and the flight-stack core.
 
 Per step: the simulator's messages up to HIL_SENSOR id 0 are decoded (``wire.StepAssembler``)
-into samples, the flight stack handles them, the scenario driver runs its events, the stack
-computes the command, and exactly one HIL_ACTUATOR_CONTROLS (lockstep flag, PX4 mode bits)
-answers the HIL_SENSOR, stamped with its time_usec. The clock is the HIL_SENSOR time.
+into samples, the flight stack handles them, the pilot (scenario driver or MAVLink vehicle,
+which reads the BatterySample) runs its events, the stack computes the command, and exactly
+one HIL_ACTUATOR_CONTROLS (lockstep flag, PX4 mode bits) answers the HIL_SENSOR, stamped with
+its time_usec. The clock is the HIL_SENSOR time.
 
 On connecting it sends a HEARTBEAT and SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION: off (-1)
 when the stack flies on its EKF, every sensor period when it flies on the true state
@@ -27,7 +28,7 @@ import numpy as np
 from coax_link import wire
 
 from coax_model.frames import Home
-from coax_model.samples import ServoSample
+from coax_model.samples import BatterySample, ServoSample
 
 from autopilot.logger.flight_log import AutopilotLog
 from autopilot.flight.stack import FlightStack
@@ -68,7 +69,7 @@ class ScenarioPilot:
 
     @property
     def done(self) -> bool:
-        return self.driver is not None and self.driver.done and not self.stack.commander.armed
+        return self.driver is not None and self.driver.done and not self.stack.arming.armed
 
 
 class HilClient:
@@ -120,7 +121,7 @@ class HilClient:
             s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             s.settimeout(self.sensor_timeout_s)
             self.sock = s
-            s.sendall(wire.pack(self.mav, wire.encode_heartbeat_autopilot(self.stack.commander.armed))
+            s.sendall(wire.pack(self.mav, wire.encode_heartbeat_autopilot(self.stack.arming.armed))
                       + wire.pack(self.mav, self._interval))
             if self.steps:
                 self.say(f"autopilot: simulator back at t = {self.last_usec / 1e6:.3f} s", file=sys.stderr)
@@ -177,7 +178,7 @@ class HilClient:
         t = t_usec / 1e6
         if t_usec <= self.last_usec:  # a step repeated after a reconnection: answer, don't re-handle
             self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, self.last_cmd, self.scaling,
-                                                           self.stack.commander.armed))
+                                                           self.stack.arming.armed))
             return
         self.last_usec = t_usec
         truth = self.truth
@@ -192,9 +193,10 @@ class HilClient:
                 self.stack.set_truth(*truth.state())
         if self.log is not None:
             for s in samples:
-                self.log.add_sample(s)
+                if type(s) is not BatterySample:  # the sensor log has no battery topic
+                    self.log.add_sample(s)
         cmd = self.last_cmd = self.pilot.step(t, samples)
-        armed = self.stack.commander.armed
+        armed = self.stack.arming.armed
         if truth is not None:
             truth.torques = cmd[:2].copy()
         self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))

@@ -9,11 +9,10 @@ the telemetry's frame conversions.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from coax_model.airframe import Airframe
+from coax_model.environment import earth_field_ned_gauss, isa_pressure_pa
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
 
@@ -28,9 +27,8 @@ def warm_up(airframe: Airframe, controller: ControllerConfig = ControllerConfig(
     """Run a throwaway EKF flight stack for WARMUP_S on synthetic at-rest samples."""
     stack = FlightStack(airframe, controller, estimator="ekf", home=home)
     s, g = airframe.sensors, airframe.environment.g
-    inc, dec = math.radians(s.mag.inclination_deg), math.radians(s.mag.declination_deg)
-    field = s.mag.strength_gauss * np.array([math.cos(inc) * math.cos(dec), math.cos(inc) * math.sin(dec), math.sin(inc)])
-    pressure = 101325.0 * (1.0 - 2.25577e-5 * home.alt_m) ** 5.25588
+    field = earth_field_ned_gauss(s.mag.declination_deg, s.mag.inclination_deg, s.mag.strength_gauss)
+    pressure = isa_pressure_pa(home.alt_m)
     dt = stack.controller.dt
     armed = False
     for k in range(int(round(WARMUP_S / dt))):

@@ -1,43 +1,26 @@
-"""Commander (minimal, for in-process flights): arming, flight phases, land detection and
-auto-disarm. Times are simulation seconds; no clocks."""
+"""The arming state machine: phases DISARMED -> ARMED -> FLYING -> LANDING -> DISARMED, and the
+auto-disarms (COM_DISARM_PRFLT after arming without a takeoff, COM_DISARM_LAND after the
+touchdown of a landing). Times are simulation seconds; no clocks."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import Enum
+
+from autopilot.commander.config import CommanderConfig
 
 
 class Phase(Enum):
     DISARMED = "disarmed"
     ARMED = "armed"  # on the ground, waiting for a takeoff
-    FLYING = "flying"  # following the navigator's plan
+    FLYING = "flying"  # following the reference plan
     LANDING = "landing"
 
 
-@dataclass(frozen=True)
-class CommanderConfig:
-    land_speed: float = 0.4  # descent speed of a landing, m/s
-    disarm_after_land_s: float = 2.0  # PX4 COM_DISARM_LAND; < 0: never
-    disarm_preflight_s: float = 0.0  # PX4 COM_DISARM_PRFLT: armed without a takeoff; <= 0: never
-    landed_height_m: float = 0.03  # above the resting height, counts as on the ground
-    landed_speed: float = 0.05  # m/s, below which the vehicle counts as at rest
-    # disarmed (rotors stopped) the vehicle can only be on the ground unless dropped: the check
-    # then only has to catch that, and must not trip on the EKF's few-cm height noise
-    disarmed_height_m: float = 0.3
-    disarmed_speed: float = 0.3  # m/s
+class ArmStateMachine:
+    """The phase of one vehicle. ``config`` may be replaced at any time (a parameter set)."""
 
-
-class Commander:
-    """Phases DISARMED -> ARMED -> FLYING -> LANDING -> DISARMED, with a land detector.
-
-    ``disarm_after_land_s`` and ``disarm_preflight_s`` start from the config and may be changed
-    at any time (a parameter set)."""
-
-    def __init__(self, rest_height_m: float, config: CommanderConfig = CommanderConfig()):
+    def __init__(self, config: CommanderConfig = CommanderConfig()):
         self.config = config
-        self.rest_height = rest_height_m
         self.phase = Phase.DISARMED
-        self.disarm_after_land_s = config.disarm_after_land_s
-        self.disarm_preflight_s = config.disarm_preflight_s
         self._landed_since: float | None = None
         self._armed_at = 0.0
 
@@ -84,25 +67,17 @@ class Commander:
         """During a landing: the land detector has fired (the rotors spool down)."""
         return self.phase is Phase.LANDING and self._landed_since is not None
 
-    def on_ground(self, z: float, speed: float) -> bool:
-        """Land detector: within a few cm of the resting height and at rest (disarmed: near the
-        ground and nearly still)."""
-        c = self.config
-        if self.phase is Phase.DISARMED:
-            return z < self.rest_height + c.disarmed_height_m and speed < c.disarmed_speed
-        return z < self.rest_height + c.landed_height_m and speed < c.landed_speed
-
-    def update(self, t: float, z: float, speed: float) -> None:
-        """Auto-disarm disarm_after_land_s after touchdown during a landing, and
-        disarm_preflight_s after arming if the vehicle has not taken off."""
+    def update(self, t: float, landed: bool) -> None:
+        """Auto-disarm ``disarm_after_land_s`` after the touchdown of a landing (``landed``: the
+        land detector's verdict at t), and ``disarm_preflight_s`` after arming without a takeoff."""
         if self.phase is Phase.ARMED:
-            if 0.0 < self.disarm_preflight_s <= t - self._armed_at:
+            if 0.0 < self.config.disarm_preflight_s <= t - self._armed_at:
                 self.disarm()
             return
         if self.phase is not Phase.LANDING:
             return
-        if self.touched_down or self.on_ground(z, speed):
+        if self.touched_down or landed:
             if self._landed_since is None:
                 self._landed_since = t
-            if 0.0 <= self.disarm_after_land_s <= t - self._landed_since:
+            if 0.0 <= self.config.disarm_after_land_s <= t - self._landed_since:
                 self.disarm()

@@ -1,6 +1,6 @@
 """PX4 flight modes and their custom_mode encoding (main << 16 | sub << 24).
 
-Source: PX4 ``src/modules/commander/px4_custom_mode.h`` (see ``notes/px4-protocol.md`` 2.2).
+Source: PX4 ``src/modules/commander/px4_custom_mode.h`` (docs/px4-reference.md#custom-modes).
 """
 from __future__ import annotations
 

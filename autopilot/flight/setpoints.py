@@ -1,4 +1,4 @@
-"""Navigator: which reference trajectory is active when.
+"""The reference plan: which reference trajectory is active when.
 
 A plan is a list of legs (t_from, trajectory); at time t the last leg with t_from <= t gives
 the reference. Every trajectory holds its end state, so consecutive legs that start where
@@ -100,7 +100,7 @@ def brake_time(ref: FlatOutput, accel: float) -> float:
     return max(BRAKE_MIN_S, 2.5 * v / accel, 2.5 * math.sqrt(a / accel), 2.5 * abs(ref.yaw_rate) / TURN_RATE)
 
 
-class Navigator:
+class ReferencePlan:
     """The active reference (W z-up, SI) built from a list of legs."""
 
     def __init__(self, legs: list[tuple[float, Trajectory]] | None = None, dt: float | None = None):

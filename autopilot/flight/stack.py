@@ -1,5 +1,5 @@
-"""The flight stack core: estimator + commander + navigator + controller, stepped at the
-controller rate.
+"""The flight stack core: estimator + arming state machine and land detector + reference plan +
+controller, stepped at the controller rate.
 
 No sockets, no clocks: the in-process runner and the MAVLink adapter both feed it (sensor
 samples with ``handle``, or the true state with ``set_truth``) and call ``step`` with the
@@ -9,15 +9,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from autopilot.commander.arming import Commander, CommanderConfig, Phase
+from autopilot.commander.arming import ArmStateMachine, Phase
+from autopilot.commander.config import CommanderConfig
+from autopilot.commander.land_detector import LandDetector
 from autopilot.flight.control.design import ControllerConfig
 from autopilot.flight.control.lqr import LqrController
-from autopilot.flight.setpoints import Navigator
-from autopilot.flight.trajectories import FlatOutput, Segment, Takeoff, Trajectory
+from autopilot.flight.setpoints import ReferencePlan
 from autopilot.flight.state_estimate import EkfStateSource
+from autopilot.flight.trajectories import FlatOutput, Segment, Takeoff, Trajectory
 from coax_model.airframe import Airframe
 from coax_model.dynamics import hover_input
 from coax_model.frames import Home
+from coax_model.samples import BatterySample
 
 ESTIMATORS = ("truth", "ekf")
 INTEGRATE_ABOVE_M = 0.2  # the integrator runs only this far above the ground (no windup on it)
@@ -39,8 +42,9 @@ class FlightStack:
         self.controller = LqrController(airframe, controller)
         d = self.controller.design
         self.estimator = EkfStateSource(airframe, d.A, d.B, home) if estimator == "ekf" else None
-        self.commander = Commander(airframe.rest_height, commander)
-        self.navigator = Navigator(dt=self.controller.dt)
+        self.arming = ArmStateMachine(commander)
+        self.land_detector = LandDetector(airframe.rest_height, commander)
+        self.plan = ReferencePlan(dt=self.controller.dt)
         self._w_hover = hover_input(airframe)[2]
         self.q = np.zeros(8)
         self.qd = np.zeros(8)
@@ -49,20 +53,26 @@ class FlightStack:
 
     @property
     def phase(self) -> Phase:
-        return self.commander.phase
+        return self.arming.phase
+
+    def configure_commander(self, config: CommanderConfig) -> None:
+        """New auto-disarm times, land speed and land detector thresholds (a parameter set)."""
+        self.arming.config = self.land_detector.config = config
 
     def set_truth(self, q: np.ndarray, qd: np.ndarray) -> None:
         """The true state (``--estimator truth``)."""
         self.q, self.qd = q, qd
 
     def handle(self, sample) -> None:
-        """A sensor sample (``--estimator ekf``)."""
-        self.estimator.handle(sample)
+        """A sensor sample (``--estimator ekf``). A BatterySample is passed by: the battery
+        estimate is the MAVLink module's (``autopilot.flight.battery``), not the estimator's."""
+        if type(sample) is not BatterySample:
+            self.estimator.handle(sample)
 
     @property
     def on_ground(self) -> bool:
         """The land detector on the current estimate."""
-        return self.commander.on_ground(self.q[2], float(np.linalg.norm(self.qd[:3])))
+        return self.land_detector.landed(self.q[2], float(np.linalg.norm(self.qd[:3])), self.arming.armed)
 
     def arm(self, t: float, force: bool = False) -> tuple[bool, str]:
         """Arm if the estimator is ready and (unless forced) the vehicle is on the ground. A
@@ -71,26 +81,26 @@ class FlightStack:
             if not self.estimator.ready:
                 return False, "estimator not ready (aligning or a sensor unhealthy)"
             self.q, self.qd = self.estimator.state()
-        if self.commander.armed:
+        if self.arming.armed:
             return True, "already armed"
         on_ground = self.on_ground
-        ok, why = self.commander.arm(t, on_ground or force)
+        ok, why = self.arming.arm(t, on_ground or force)
         if ok:
             self.controller.reset()
-            self.navigator.hold(t, self.q[:3].copy(), float(self.q[5]))
+            self.plan.hold(t, self.q[:3].copy(), float(self.q[5]))
             if not on_ground:
-                self.commander.takeoff()
+                self.arming.takeoff()
         return ok, why
 
     def takeoff(self, t: float, height: float, climb_speed: float = 0.5, yaw: float | None = None) -> bool:
         """Climb from where the vehicle stands to ``height`` (m) above it, turning to ``yaw``
         (rad, default: the current heading) on the way."""
-        if not self.commander.takeoff():
+        if not self.arming.takeoff():
             return False
         here = self.q[:3].copy()
         yaw0 = float(self.q[5])
-        self.navigator.truncate(t)
-        self.navigator.append(t, Takeoff(here, height, climb_speed, yaw0, t0=t) if yaw is None else
+        self.plan.truncate(t)
+        self.plan.append(t, Takeoff(here, height, climb_speed, yaw0, t0=t) if yaw is None else
                               Segment(here, here + [0.0, 0.0, height], t, climb_speed, 0.5, yaw0, yaw))
         return True
 
@@ -98,21 +108,26 @@ class FlightStack:
         """Fly ``traj`` from ``t_from`` on. If it does not start where the plan rests (the
         takeoff began at the estimated position), a smooth transfer leg joins the two first, so
         the reference never steps; ``traj`` should hold its start until the transfer is over."""
-        here, start = self.navigator.reference(t_from), traj.update(t_from)
+        here, start = self.plan.reference(t_from), traj.update(t_from)
         if np.linalg.norm(start.pos - here.pos) > TRANSFER_MIN_M or abs(start.yaw - here.yaw) > 1e-6:
             seg = Segment(here.pos, start.pos, t_from, TRANSFER_SPEED, TRANSFER_ACCEL, here.yaw, start.yaw)
-            self.navigator.append(t_from, seg)
+            self.plan.append(t_from, seg)
             t_from = seg.t_end
-        self.navigator.append(t_from, traj)
+        self.plan.append(t_from, traj)
 
     def land(self, t: float, speed: float | None = None) -> bool:
-        """Stop, then descend at speed (m/s; default the commander's) until the land detector
-        fires and the commander disarms."""
-        if not self.commander.land():
+        """Stop, then descend at speed (m/s; default MPC_LAND_SPEED) until the land detector
+        fires and the arming state machine disarms."""
+        if not self.arming.land():
             return False
-        speed = self.commander.config.land_speed if speed is None else speed
-        self.navigator.land(t, self.airframe.rest_height - 0.1, speed)
+        speed = self.arming.config.land_speed if speed is None else speed
+        self.plan.land(t, self.airframe.rest_height - 0.1, speed)
         return True
+
+    def take_over(self) -> bool:
+        """Before a new leg: abort a landing that has not touched down. True if flying."""
+        self.arming.resume()
+        return self.arming.phase is Phase.FLYING
 
     def step(self, t: float) -> np.ndarray:
         """Command for the sample period starting at t, from the current state estimate."""
@@ -120,22 +135,22 @@ class FlightStack:
         if self.estimator is not None and self.estimator.ekf.aligned:
             self.q, self.qd = self.estimator.state()
         q, qd = self.q, self.qd
-        if not self.commander.armed:
+        if not self.arming.armed:
             self.reference = None
             return self._commanded(np.zeros(4))
-        ref = self.reference = self.navigator.reference(t)
-        if self.commander.phase is Phase.ARMED:  # idle on the ground: no fight with the ground contact
+        ref = self.reference = self.plan.reference(t)
+        if self.arming.phase is Phase.ARMED:  # idle on the ground: no fight with the ground contact
             kp, kd = HOLD_GAINS
             w_idle = IDLE_SPEED_FRAC * self._w_hover
             u = np.array([-kp * q[6] - kd * qd[6], -kp * q[7] - kd * qd[7], w_idle, w_idle])
             self.controller.reset(np.full(2, w_idle))
-            self.commander.update(t, q[2], float(np.linalg.norm(qd[:3])))  # the preflight auto-disarm
+            self.arming.update(t, self.on_ground)  # the preflight auto-disarm
             return self._commanded(np.clip(u, self.controller.u_min, self.controller.u_max))
-        integrate = (self.commander.phase is Phase.FLYING
+        integrate = (self.arming.phase is Phase.FLYING
                      and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)
         u = self.controller.update(q, qd, ref, integrate)
-        self.commander.update(t, q[2], float(np.linalg.norm(qd[:3])))
-        if self.commander.touched_down or not self.commander.armed:
+        self.arming.update(t, self.on_ground)
+        if self.arming.touched_down or not self.arming.armed:
             u[:] = 0.0  # spool down on the ground until the auto-disarm
         return self._commanded(u)
 

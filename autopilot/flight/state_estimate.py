@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
@@ -20,8 +21,21 @@ from coax_model.samples import BaroSample, GpsSample, MagSample, ServoSample
 
 from autopilot.flight.control.design import discretize
 from autopilot.flight.estimator import Ekf, EkfConfig, SensorHealth
+from autopilot.flight.estimator.kernels import GYRO_BIAS, POS, QUAT, VEL
+from autopilot.parameters import param
 
 HINGE_ACCEL_STD = 30.0  # rad/s^2: white angular acceleration the hinge observer allows
+PARAM_GROUP = "Coax Estimator"
+
+
+@dataclass(frozen=True)
+class AidingConfig:
+    """Which aiding sensors the EKF fuses (``EkfStateSource.set_fusion``)."""
+    gps: bool = param("COAX_EKF_GPS", True, 0, 1, "", "EKF fuses the GPS (1) or ignores it (0)", group=PARAM_GROUP)
+    baro: bool = param("COAX_EKF_BARO", True, 0, 1, "", "EKF fuses the barometer (1) or ignores it (0)",
+                       group=PARAM_GROUP)
+    mag: bool = param("COAX_EKF_MAG", True, 0, 1, "", "EKF fuses the magnetometer (1) or ignores it (0); it takes "
+                      "its initial heading from it, so keep it on until aligned", group=PARAM_GROUP)
 
 
 def ekf_config(airframe: Airframe, base: EkfConfig = EkfConfig()) -> EkfConfig:
@@ -102,12 +116,13 @@ class EkfStateSource:
         self.ekf = Ekf(config or ekf_config(airframe), home)
         self.hinges = HingeObserver.for_airframe(airframe, A, B)
         self.torques = np.zeros(2)  # servo torques acting now (set by the flight stack), N m
-        self.fuse = {GpsSample: True, BaroSample: True, MagSample: True}  # aiding sensors switched on
+        self.fuse: dict[type, bool] = {}
+        self.set_fusion(AidingConfig())
 
-    def set_fusion(self, gps: bool, baro: bool, mag: bool) -> None:
-        """Which aiding sensors the EKF fuses (COAX_EKF_*); a switched-off one is ignored and
-        leaves the preflight check."""
-        self.fuse = {GpsSample: gps, BaroSample: baro, MagSample: mag}
+    def set_fusion(self, aiding: AidingConfig) -> None:
+        """Which aiding sensors the EKF fuses; a switched-off one is ignored and leaves the
+        preflight check."""
+        self.fuse = {GpsSample: aiding.gps, BaroSample: aiding.baro, MagSample: aiding.mag}
 
     def handle(self, sample) -> None:
         if isinstance(sample, ServoSample):
@@ -165,15 +180,16 @@ class TruthStateSource:
 @jit
 def paper_state_into(x: np.ndarray, gyro_frd: np.ndarray, hinges: np.ndarray, q: np.ndarray,
                      qd: np.ndarray) -> None:
-    """(q, qd) in the paper's frames into q, qd (8,) from the EKF's nominal state x (17,: NED
-    position, velocity, quaternion FRD -> NED, gyro bias FRD; layout in estimator.kernels), the
-    gyro reading (FRD, rad/s) and the hinge states (2, 2: rows theta_p, theta_r; columns angle,
-    rate). The maps of coax_model.frames (NED -> ENU, R_wb_from_R_ned_frd, euler_zyx_from_R,
-    FRD -> FLU) and the inverse of kinematics.euler_rate_matrix, written out on scalars because
-    this runs every step (tests/autopilot/flight/test_ekf.py checks them against those functions)."""
-    q[0], q[1], q[2] = x[1], x[0], -x[2]
-    qd[0], qd[1], qd[2] = x[4], x[3], -x[5]
-    w, a, b, c = x[6], x[7], x[8], x[9]
+    """(q, qd) in the paper's frames into q, qd (8,) from the EKF's nominal state x (N_NOMINAL,:
+    its POS, VEL, QUAT and GYRO_BIAS; layout in estimator.kernels), the gyro reading (FRD,
+    rad/s) and the hinge states (2, 2: rows theta_p, theta_r; columns angle, rate). The maps of
+    coax_model.frames (NED -> ENU, R_wb_from_R_ned_frd, euler_zyx_from_R, FRD -> FLU) and the
+    inverse of kinematics.euler_rate_matrix, written out on scalars because this runs every step
+    (tests/autopilot/flight/test_ekf.py checks them against those functions)."""
+    p, v, quat, bias = x[POS], x[VEL], x[QUAT], x[GYRO_BIAS]
+    q[0], q[1], q[2] = p[1], p[0], -p[2]
+    qd[0], qd[1], qd[2] = v[1], v[0], -v[2]
+    w, a, b, c = quat[0], quat[1], quat[2], quat[3]
     n = math.sqrt(w * w + a * a + b * b + c * c)
     w, a, b, c = w / n, a / n, b / n, c / n
     # R_wb = ENU_TO_NED R_ned_frd FLU_TO_FRD: R_wb[0,0] = R[1,0], R_wb[1,0] = R[0,0], R_wb[2,:] = (-R[2,0], R[2,1], R[2,2])
@@ -182,7 +198,7 @@ def paper_state_into(x: np.ndarray, gyro_frd: np.ndarray, hinges: np.ndarray, q:
     phi = math.atan2(r21, r22)
     theta = math.asin(min(max(r20, -1.0), 1.0))
     q[3], q[4], q[5] = phi, theta, math.atan2(r00, r10)
-    w0, w1, w2 = gyro_frd[0] - x[10], -(gyro_frd[1] - x[11]), -(gyro_frd[2] - x[12])  # FLU body rates
+    w0, w1, w2 = gyro_frd[0] - bias[0], -(gyro_frd[1] - bias[1]), -(gyro_frd[2] - bias[2])  # FLU body rates
     cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     psi_dot = (sf * w1 + cf * w2) / ct  # omega_B = E(phi, theta) [phi_dot, theta_dot, psi_dot]
     qd[3], qd[4], qd[5] = w0 + st * psi_dot, cf * w1 - sf * w2, psi_dot

@@ -8,9 +8,10 @@ MAVLink side, local NED (x north, y east, z down, m, origin at home), body FRD:
 - ``vehicle_attitude_groundtruth``, ``vehicle_attitude``: q[4] [w, x, y, z], FRD -> NED. float.
 - ``trajectory_setpoint``: position[3] (m), velocity[3] (m/s), acceleration[3] (m/s^2), jerk[3]
   (m/s^3), yaw (rad), yawspeed (rad/s); NaN before arming (no reference). float.
-- ``estimator_states``: states[17] = pos_ned (m) 0:3, vel_ned (m/s) 3:6, quat FRD->NED 6:10, gyro
-  bias FRD (rad/s) 10:13, accel bias FRD (m/s^2) 13:16, baro offset (m) 16; n_states;
-  covariances[16]: the error-state covariance diagonal (layout of ``Estimate.cov_diag``). float.
+- ``estimator_states``: states[N_NOMINAL] = the EKF's nominal state, n_states = N_NOMINAL,
+  covariances[N_ERROR] = its error-state covariance diagonal (``Estimate.cov_diag``); sizes and
+  layouts: autopilot/flight/estimator/kernels.py (position, velocity, quaternion FRD -> NED,
+  gyro and accel bias FRD, baro offset; SI units). float.
 - ``estimator_innovations``, ``estimator_innovation_variances``,
   ``estimator_innovation_test_ratios`` (same fields, as PX4): gps_hpos[2] (N, E m), gps_hvel[2]
   (N, E m/s), gps_vvel (D m/s), baro_vpos (m), heading (rad). Innovation = measured - predicted
@@ -24,7 +25,8 @@ MAVLink side, local NED (x north, y east, z down, m, origin at home), body FRD:
   baro_pressure_pa (Pa); NaN: unknown.
 - ``sensor_mag``: x, y, z (gauss, FRD).
 - ``vehicle_status``: nav_state (PX4 NAVIGATION_STATE of the mode, 255: none), arming_state
-  (1 standby, 2 armed), coax_phase (index into PHASES); written when it changes.
+  (1 standby, 2 armed), coax_phase (index into PHASES, the commander's Phase values); written
+  when it changes.
 
 Our own, the paper's frame W (z up, x east, y north), double, so that the paper's figures and
 metrics come out of the log without re-deriving anything:
@@ -55,11 +57,13 @@ from coax_model.airframe import Airframe
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
 
-from autopilot.flight.estimator.status import Estimate
+from autopilot.commander.arming import Phase
 from autopilot.commander.modes import Mode
+from autopilot.flight.estimator.kernels import ACCEL_BIAS, BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT, VEL
+from autopilot.flight.estimator.status import Estimate
 from autopilot.logger.ulog import LogLevel, UlogWriter
 
-PHASES = ("disarmed", "armed", "flying", "landing")  # commander phases, as coax_phase numbers them
+PHASES = tuple(p.value for p in (Phase.DISARMED, Phase.ARMED, Phase.FLYING, Phase.LANDING))  # coax_phase numbers
 NAV_STATE = {Mode.POSITION: 2, Mode.MISSION: 3, Mode.HOLD: 4, Mode.RETURN: 5, Mode.OFFBOARD: 14,
              Mode.TAKEOFF: 17, Mode.LAND: 18}  # PX4 vehicle_status NAVIGATION_STATE_*
 NAV_STATE_NONE = 255
@@ -70,7 +74,6 @@ _ATTITUDE = [("q", "float[4]")]
 _ACTUATORS = [(n, "double") for n in ("tau_p", "tau_r", "w1", "w2")]
 _INNOVATIONS = [("gps_hpos", "float[2]"), ("gps_hvel", "float[2]"), ("gps_vvel", "float"),
                 ("baro_vpos", "float"), ("heading", "float")]
-N_STATES = 17
 
 TOPICS: dict[str, list[tuple[str, str]]] = {
     "vehicle_local_position_groundtruth": _LOCAL_POSITION,
@@ -86,8 +89,8 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
     "coax_actuator_command": _ACTUATORS,
     "coax_actuator_applied": _ACTUATORS,
     "vehicle_status": [("nav_state", "uint8_t"), ("arming_state", "uint8_t"), ("coax_phase", "uint8_t")],
-    "estimator_states": [("states", f"float[{N_STATES}]"), ("n_states", "uint8_t"),
-                         ("covariances", "float[16]")],
+    "estimator_states": [("states", f"float[{N_NOMINAL}]"), ("n_states", "uint8_t"),
+                         ("covariances", f"float[{N_ERROR}]")],
     "estimator_innovations": _INNOVATIONS,
     "estimator_innovation_variances": _INNOVATIONS,
     "estimator_innovation_test_ratios": _INNOVATIONS,
@@ -170,7 +173,7 @@ class FlightUlog:
         if (phase, mode) != self._status:
             self._status = (phase, mode)
             w["vehicle_status"](ts, [NAV_STATE.get(mode, NAV_STATE_NONE),
-                                     ARMING_STANDBY if phase == "disarmed" else ARMING_ARMED,
+                                     ARMING_STANDBY if phase == Phase.DISARMED.value else ARMING_ARMED,
                                      PHASES.index(phase)])
 
     def _state(self, ts: int, x: list[float], position, attitude) -> None:
@@ -183,9 +186,10 @@ class FlightUlog:
     def estimator(self, t: float, est: Estimate) -> None:
         """The EKF's state, covariance diagonal and last innovations at sim time t (s)."""
         ts, w = _us(t), self._w
-        w["estimator_states"](ts, [*est.pos_ned.tolist(), *est.vel_ned.tolist(), *est.quat_ned_frd.tolist(),
-                                   *est.gyro_bias_frd.tolist(), *est.accel_bias_frd.tolist(),
-                                   est.baro_offset_m, N_STATES, *est.cov_diag.tolist()])
+        x = np.empty(N_NOMINAL)
+        x[POS], x[VEL], x[QUAT] = est.pos_ned, est.vel_ned, est.quat_ned_frd
+        x[GYRO_BIAS], x[ACCEL_BIAS], x[BARO_OFFSET] = est.gyro_bias_frd, est.accel_bias_frd, est.baro_offset_m
+        w["estimator_states"](ts, [*x.tolist(), N_NOMINAL, *est.cov_diag.tolist()])
         value, variance, ratio = list(_NAN7), list(_NAN7), list(_NAN7)
         for key, (i, j) in (("gps_pos", (0, 2)), ("gps_vel", (2, 5)), ("baro", (5, 6)), ("mag", (6, 7))):
             inn = est.innovations.get(key)
@@ -265,8 +269,8 @@ def write_flight(data: Any, path: str | os.PathLike, params: dict[str, int | flo
 class EstimatorSeries:
     """The EKF topics read back (MAVLink frames; layouts as in the module docstring)."""
     t: np.ndarray  # (m,) s
-    states: np.ndarray  # (m, 17)
-    covariances: np.ndarray  # (m, 16)
+    states: np.ndarray  # (m, N_NOMINAL)
+    covariances: np.ndarray  # (m, N_ERROR)
     innovations: np.ndarray  # (m, 7) [gps_hpos(2), gps_hvel(2), gps_vvel, baro_vpos, heading]
     variances: np.ndarray  # (m, 7)
     test_ratios: np.ndarray  # (m, 7)
@@ -352,7 +356,7 @@ def read_flight(path: str | os.PathLike) -> LoggedFlight:
         baro=np.column_stack([times("vehicle_air_data"),
                               cols("vehicle_air_data", "baro_alt_meter", rows=0) - home.alt_m]),
         mag=rows("sensor_mag", "x", "y", "z"),
-        ekf=EstimatorSeries(ekf_t, cols("estimator_states", "states", N_STATES, len(ekf_t)),
-                            cols("estimator_states", "covariances", 16, len(ekf_t)), *innov),
+        ekf=EstimatorSeries(ekf_t, cols("estimator_states", "states", N_NOMINAL, len(ekf_t)),
+                            cols("estimator_states", "covariances", N_ERROR, len(ekf_t)), *innov),
         tau_max=float(info["coax_tau_max"]), w_max=float(info["coax_w_max"]),
         info=info, params=dict(ulog.initial_parameters))

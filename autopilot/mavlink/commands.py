@@ -1,4 +1,5 @@
-"""COMMAND_LONG / COMMAND_INT / SET_MODE for the commander and navigator: MAV_CMD -> Vehicle call.
+"""COMMAND_LONG / COMMAND_INT / SET_MODE for the commander and navigator: MAV_CMD -> Commander call
+(``autopilot.commander.commander.Commander``; DO_CHANGE_SPEED: its navigator).
 
 Each handler returns (MAV_RESULT, reason); the link ACKs and sends the reason as STATUSTEXT
 on a denial. Unset parameters are NaN (MAVSDK) or 0 (MAVProxy, pymavlink); positions arrive as
@@ -11,16 +12,14 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.commander import Commander, Result
 from autopilot.commander.modes import Mode
+from autopilot.navigator.mission_item import AMSL_FRAMES, RELATIVE_FRAMES
 
 M = mavlink
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
 FORCE_MAGIC = 21196  # ARM_DISARM p2: forced
-RELATIVE_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                   M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
-GLOBAL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT) + RELATIVE_FRAMES
-
-Result = tuple[int, str]
+GLOBAL_FRAMES = AMSL_FRAMES + RELATIVE_FRAMES
 
 
 def command_params(msg, home_alt_m: float) -> list[float]:
@@ -38,19 +37,19 @@ def _finite(x: float, default: float = math.nan) -> float:
     return x if math.isfinite(x) else default
 
 
-def set_mode(vehicle, t: float, base_mode: int, main: int, sub: int) -> Result:
+def set_mode(commander: Commander, t: float, base_mode: int, main: int, sub: int) -> Result:
     """DO_SET_MODE / SET_MODE: only bit 0 (custom) of base_mode matters (never an arm request)."""
     if not int(base_mode) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
         return UNSUPPORTED, "only PX4 custom modes are supported"
     mode = Mode.from_main_sub(int(main), int(sub))
     if mode is None:
         return DENIED, f"mode {int(main)}/{int(sub)} not available"
-    return vehicle.set_mode(t, mode)
+    return commander.set_mode(t, mode)
 
 
 def _arm(v, t, p) -> Result:
     force = int(round(_finite(p[1], 0.0))) == FORCE_MAGIC
-    return v.arm(t, force) if _finite(p[0], 0.0) >= 0.5 else v.disarm(t, force)
+    return v.arm(t, force) if _finite(p[0], 0.0) >= 0.5 else v.disarm(force)
 
 
 def _reposition(v, t, p) -> Result:
@@ -70,16 +69,16 @@ def _mission_start(v, t, p) -> Result:
 
 
 def _set_home(v, t, p) -> Result:
-    return v.set_home(t, _finite(p[0], 0.0) >= 0.5, p[4], p[5], p[6])
+    return v.set_home(_finite(p[0], 0.0) >= 0.5, p[4], p[5], p[6])
 
 
 def _change_speed(v, t, p) -> Result:
     if not math.isfinite(p[1]) or p[1] == -1:
         return ACCEPTED, ""  # no change
-    return v.change_speed(t, p[1])
+    return v.navigator.change_speed(p[1])
 
 
-HANDLERS: dict[int, Callable[[object, float, list[float]], Result]] = {
+HANDLERS: dict[int, Callable[[Commander, float, list[float]], Result]] = {
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm,
     M.MAV_CMD_NAV_TAKEOFF: lambda v, t, p: v.takeoff(t, p[6]),
     M.MAV_CMD_NAV_LAND: lambda v, t, p: v.land(t),
@@ -94,9 +93,9 @@ HANDLERS: dict[int, Callable[[object, float, list[float]], Result]] = {
 }
 
 
-def vehicle_command(vehicle, t: float, command: int, p: list[float]) -> Result:
+def vehicle_command(commander: Commander, t: float, command: int, p: list[float]) -> Result:
     """Run a commander/navigator command; anything unknown is UNSUPPORTED."""
     handler = HANDLERS.get(command)
     if handler is None:
         return UNSUPPORTED, ""
-    return handler(vehicle, t, p)
+    return handler(commander, t, p)

@@ -1,5 +1,6 @@
-"""The vehicle's MAVLink module: everything between decoded MAVLink messages and the vehicle
-core, for any number of links (the GCS link and the API link), with no sockets and no clock.
+"""The vehicle's MAVLink module: everything between decoded MAVLink messages and the vehicle's
+commander (commands, modes, arming) and navigator (mission, home, offboard setpoints), for any
+number of links (the GCS link and the API link), with no sockets and no clock.
 
 ``handle(link, msg, t)`` takes one message heard on a link; ``update(t, cmd)`` runs the streams
 and forwards the vehicle's events; both queue (link, message) pairs that ``drain`` returns for
@@ -15,11 +16,11 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from coax_model import frames
-from coax_model.dynamics import hover_input
-from coax_model.samples import GpsSample
+from coax_model.samples import BatterySample, GpsSample
 
-from autopilot.battery import Battery, BatteryConfig
+from autopilot.flight.battery import BatteryEstimate, BatteryEstimator
 from autopilot.navigator.mission_item import MISSION
+from autopilot.commander.commander import Commander
 from autopilot.commander.modes import MAIN_AUTO, MAIN_OFFBOARD, Mode
 from autopilot.mavlink import telemetry
 from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, command_params, set_mode, vehicle_command
@@ -51,19 +52,19 @@ class Peer:
 
 
 class MavlinkModule:
-    def __init__(self, vehicle, params: ParamStore, mav: mavlink.MAVLink, links=(GCS, API),
-                 battery: BatteryConfig = BatteryConfig()):
-        self.vehicle, self.params, self.mav = vehicle, params, mav
+    def __init__(self, commander: Commander, params: ParamStore, mav: mavlink.MAVLink, links=(GCS, API),
+                 battery: BatteryEstimator | None = None):
+        self.commander, self.params, self.mav = commander, params, mav
+        self.navigator = commander.navigator
         self.sysid, self.compid = mav.srcSystem, mav.srcComponent
         self.param_protocol = ParamProtocol(params, mav)
         self.missions = MissionStore()
         self.mission_protocol = MissionProtocol(self.missions, mav, on_change=self._mission_changed,
-                                                on_set_current=vehicle.set_current)
+                                                on_set_current=self.navigator.set_current)
         available = set(telemetry.BUILDERS)
         self.streams = {link: Streams(LINK_RATES[link], available) for link in links}
         self.links = tuple(links)
-        stack = vehicle.stack
-        self.battery = Battery(battery, stack.airframe.total_mass, float(hover_input(stack.airframe)[2]))
+        self.battery = battery if battery is not None else BatteryEstimator()  # BATTERY_STATUS, SYS_STATUS
         self._peers: dict[tuple[int, int], Peer] = {}
         self._param_peer: Peer | None = None
         self._state_key: tuple = ()  # what clients read from HEARTBEAT / MISSION_CURRENT / EXTENDED_SYS_STATE
@@ -74,9 +75,14 @@ class MavlinkModule:
 
     # --- input ------------------------------------------------------------------------------
     def observe(self, sample) -> None:
-        """A sensor sample the vehicle sees (kept for GPS_RAW_INT)."""
+        """A sensor sample the vehicle sees (GPS kept for GPS_RAW_INT; the battery monitor's
+        updates the battery estimate, with the last command's rotor speed as the throttle)."""
         if isinstance(sample, GpsSample):
             self.gps = sample
+        elif isinstance(sample, BatterySample):
+            w_max = self.commander.stack.airframe.rotor.w_max
+            throttle = float(np.mean(self.cmd[2:])) / w_max if self.commander.armed else 0.0
+            self.battery.update(sample, throttle)
 
     def _for_us(self, msg) -> bool:
         ts = getattr(msg, "target_system", 0)
@@ -101,7 +107,7 @@ class MavlinkModule:
                 self._command(link, msg, t)
         elif name == "SET_MODE":
             if msg.target_system in (0, self.sysid):
-                result, why = set_mode(self.vehicle, t, msg.base_mode, (msg.custom_mode >> 16) & 0xFF,
+                result, why = set_mode(self.commander, t, msg.base_mode, (msg.custom_mode >> 16) & 0xFF,
                                        (msg.custom_mode >> 24) & 0xFF)
                 if result != ACCEPTED:
                     self._say(why)
@@ -114,12 +120,12 @@ class MavlinkModule:
 
     def _command(self, link: int, msg, t: float) -> None:
         cmd = msg.command
-        p = command_params(msg, self.vehicle.home.alt_m)
+        p = command_params(msg, self.navigator.home.alt_m)
         after: list = []
         if cmd in MODULE_COMMANDS:
             result, why, after = self._module_command(link, cmd, p, t)
         else:
-            result, why = vehicle_command(self.vehicle, t, cmd, p)
+            result, why = vehicle_command(self.commander, t, cmd, p)
         self._reply(link, [self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())])
         if why and result != ACCEPTED:
             self._say(why)
@@ -149,10 +155,11 @@ class MavlinkModule:
         mask = msg.type_mask
         rot = np.eye(3)
         if msg.coordinate_frame == M.MAV_FRAME_BODY_NED:  # vectors in NED turned by the heading
-            c, s = math.cos(self.snapshot(t).euler[2]), math.sin(self.snapshot(t).euler[2])
+            yaw = self.snapshot(t, estimator=False).euler[2]
+            c, s = math.cos(yaw), math.sin(yaw)
             rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         vec = lambda *v: rot @ np.array(v, dtype=float)  # noqa: E731
-        self.vehicle.offboard_setpoint(
+        self.navigator.offboard.set_setpoint(
             t, pos_ned=None if mask & IGNORE_POS else np.array([msg.x, msg.y, msg.z], dtype=float),
             vel_ned=None if mask & IGNORE_VEL else vec(msg.vx, msg.vy, msg.vz),
             acc_ned=None if mask & IGNORE_ACC else vec(msg.afx, msg.afy, msg.afz),
@@ -160,7 +167,7 @@ class MavlinkModule:
 
     def _mission_changed(self, mission_type: int, items) -> None:
         if mission_type == MISSION:
-            self.vehicle.set_mission(list(items))
+            self.commander.set_mission(list(items))
 
     # --- output -----------------------------------------------------------------------------
     def _reply(self, link: int, msgs) -> None:
@@ -185,15 +192,15 @@ class MavlinkModule:
         """After the vehicle's step at t with command cmd: events, timers, due streams."""
         self.t, self.cmd = t, cmd
         changed = False
-        for kind, value in self.vehicle.events():
+        for kind, value in self.commander.events():
             if kind == "statustext":
                 self._say(value[1], value[0])
             elif kind == "reached":
                 self._broadcast(self.mav.mission_item_reached_encode(value))
             elif kind in ("current", "mode", "armed"):
                 changed = True
-        v = self.vehicle
-        key = (v.mission_seq, v.mission_state, v.mode, v.armed, v.landed_state)
+        c, nav = self.commander, self.navigator
+        key = (nav.mission_seq, nav.mission_state, c.mode, c.armed, c.landed_state)
         changed = changed or key != self._state_key
         self._state_key = key
         self._route(self.mission_protocol.poll(t), GCS)
@@ -221,10 +228,10 @@ class MavlinkModule:
     def snapshot(self, t: float, estimator: bool = True) -> telemetry.Snapshot:
         """The vehicle's state for telemetry at t; ``estimator=False`` skips the EKF's test ratios
         and accuracies (only ESTIMATOR_STATUS reads them; building the estimate costs)."""
-        v = self.vehicle
+        v, nav = self.commander, self.navigator
         stack = v.stack
         pos, vel, quat, euler, omega = telemetry.paper_to_ned(stack.q, stack.qd)
-        lat, lon, alt = frames.geodetic_map(v.origin)(*pos)
+        lat, lon, alt = frames.geodetic_map(nav.origin)(*pos)
         est = stack.estimator
         healthy = {"gyro": True, "accel": True, "mag": True, "baro": True, "gps": self.gps is not None or est is None}
         ratios, accuracy, flags = (0.0, 0.0, 0.0, 0.0), (0.0, 0.0), EKF_FLAGS_OK
@@ -240,7 +247,6 @@ class MavlinkModule:
                 accuracy = (float(math.sqrt(e.cov_diag[0] + e.cov_diag[1])), float(math.sqrt(e.cov_diag[2])))
             elif not est.ekf.aligned:
                 flags = 0
-        self.battery.update(t, self.cmd[2:] if v.armed else np.zeros(2))
         mode: Mode = v.mode
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if v.armed else 0)
         if mode.value[0] in (MAIN_AUTO, MAIN_OFFBOARD):
@@ -250,11 +256,18 @@ class MavlinkModule:
         limits = np.maximum(np.abs(stack.controller.u_min), np.abs(stack.controller.u_max))
         return telemetry.Snapshot(
             t=t, pos_ned=pos, vel_ned=vel, quat=quat, euler=euler, omega_frd=omega, lat_deg=lat, lon_deg=lon,
-            alt_amsl_m=alt, home=v.home, origin=v.origin, armed=v.armed, base_mode=base, custom_mode=mode.custom_mode,
-            landed_state=v.landed_state, sensors_healthy=healthy,
+            alt_amsl_m=alt, home=nav.home, origin=nav.origin, armed=v.armed, base_mode=base,
+            custom_mode=mode.custom_mode, landed_state=v.landed_state, sensors_healthy=healthy,
             armable=not v.armed and (est is None or est.ready), gps=self.gps, actuators=np.asarray(self.cmd, float),
-            actuator_limits=limits, battery_v=self.battery.voltage_v, battery_a=self.battery.current_a,
-            battery_remaining=self.battery.remaining, battery_used_mah=self.battery.used_mah,
-            mission_seq=v.mission_seq, mission_total=len(self.missions.items(MISSION)),
-            mission_state=v.mission_state, mission_mode=1 if mode is Mode.MISSION else 0,
+            actuator_limits=limits, **_battery_fields(self.battery.estimate),
+            mission_seq=nav.mission_seq, mission_total=len(self.missions.items(MISSION)),
+            mission_state=nav.mission_state, mission_mode=1 if mode is Mode.MISSION else 0,
             est_ratios=ratios, est_accuracy=accuracy, est_flags=flags)
+
+
+def _battery_fields(b: BatteryEstimate | None) -> dict[str, float]:
+    """Snapshot's battery fields from an estimate; all NaN (unknown) before the first sample."""
+    if b is None:
+        return dict(battery_v=math.nan, battery_a=math.nan, battery_remaining=math.nan, battery_used_mah=math.nan)
+    return dict(battery_v=b.voltage_v, battery_a=b.current_a, battery_remaining=b.remaining,
+                battery_used_mah=b.used_mah)

@@ -1,5 +1,5 @@
 """Message-level facts of the vehicle's MAVLink identity: ids, capabilities, versions, and
-PROTOCOL_VERSION (#300), which pymavlink 2.4.50's dialects lack (notes/mavsdk-compat.md pitfall 15).
+PROTOCOL_VERSION (#300), which pymavlink 2.4.50's dialects lack (docs/px4-reference.md#autopilot-capabilities).
 
 Importing this module registers PROTOCOL_VERSION with the v20 ``common`` dialect, so parsers
 built after that (ours and test peers') decode it.
@@ -15,14 +15,15 @@ MAV_AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4  # 12
 GCS_BASE_PORT, API_BASE_PORT = 14550, 14540  # where the links send (+ instance for the API link)
 GCS_LOCAL_BASE_PORT, API_LOCAL_BASE_PORT = 18570, 14580  # where they are bound (+ instance)
 
-# AUTOPILOT_VERSION: PX4's capability set (notes/px4-protocol.md 2.4), without FTP (we have none)
+# AUTOPILOT_VERSION: PX4's capability set (docs/px4-reference.md#autopilot-capabilities), without FTP (we have none)
 CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
-FLIGHT_SW_VERSION = (1, 15, 0, 255)  # major, minor, patch, type (255 = release): >= 1.4.1 for QGC
+FLIGHT_SW_VERSION = (1, 15, 0, mavlink.FIRMWARE_VERSION_TYPE_OFFICIAL)  # major, minor, patch, type: >= 1.4.1 for QGC
+MSG_ID_PROTOCOL_VERSION = 300  # PROTOCOL_VERSION's message id (no MAVLINK_MSG_ID_ in pymavlink 2.4.50)
 
 
 def sw_version(major: int, minor: int, patch: int, kind: int) -> int:
@@ -33,7 +34,7 @@ def sw_version(major: int, minor: int, patch: int, kind: int) -> int:
 class MAVLink_protocol_version_message(mavlink.MAVLink_message):
     """PROTOCOL_VERSION (#300): MAVLink versions this vehicle speaks (x100)."""
 
-    id = 300
+    id = MSG_ID_PROTOCOL_VERSION
     msgname = "PROTOCOL_VERSION"
     fieldnames = ["version", "min_version", "max_version", "spec_version_hash", "library_version_hash"]
     ordered_fieldnames = fieldnames
@@ -66,7 +67,7 @@ class MAVLink_protocol_version_message(mavlink.MAVLink_message):
 
 def register(dialect) -> None:
     """Teach a pymavlink dialect module's parser PROTOCOL_VERSION (ours is registered at import)."""
-    dialect.mavlink_map.setdefault(300, MAVLink_protocol_version_message)
+    dialect.mavlink_map.setdefault(MSG_ID_PROTOCOL_VERSION, MAVLink_protocol_version_message)
 
 
 register(mavlink)

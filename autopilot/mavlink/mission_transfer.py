@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.navigator.mission_item import FENCE, MISSION, RALLY, MissionItem
+from autopilot.navigator.mission_item import FENCE, MISSION, RALLY, MissionItemInt
 
 # --- MAV_MISSION_RESULT ------------------------------------------------------------------------
 ACCEPTED = mavlink.MAV_MISSION_ACCEPTED  # 0
@@ -41,16 +41,23 @@ MISSION_TYPE_ALL = mavlink.MAV_MISSION_TYPE_ALL  # 255: MISSION_CLEAR_ALL of eve
 
 # --- MAV_FRAME, MAV_CMD --------------------------------------------------------------------------
 FRAME_MISSION = mavlink.MAV_FRAME_MISSION  # 2: x/y/z are plain params 5-7
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})  # GLOBAL, RELATIVE_ALT, _INT, RELATIVE_ALT_INT, TERRAIN(_INT)
+GLOBAL_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                           mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                           mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT})
 DO_FRAMES = frozenset({FRAME_MISSION, mavlink.MAV_FRAME_GLOBAL})  # some GCSs send DO items in frame 0
 
-NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH = 16, 19, 20
-NAV_LAND, NAV_TAKEOFF, NAV_DELAY = 21, 22, 93
-DO_JUMP, DO_CHANGE_SPEED = 177, 178
-FENCE_RETURN_POINT = 5000
-FENCE_POLYGON_INCLUSION, FENCE_POLYGON_EXCLUSION = 5001, 5002
-FENCE_CIRCLE_INCLUSION, FENCE_CIRCLE_EXCLUSION = 5003, 5004
-RALLY_POINT = 5100
+NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT  # 16
+NAV_LOITER_TIME = mavlink.MAV_CMD_NAV_LOITER_TIME  # 19
+NAV_RETURN_TO_LAUNCH = mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH  # 20
+NAV_LAND, NAV_TAKEOFF = mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_NAV_TAKEOFF  # 21, 22
+NAV_DELAY = mavlink.MAV_CMD_NAV_DELAY  # 93
+DO_JUMP, DO_CHANGE_SPEED = mavlink.MAV_CMD_DO_JUMP, mavlink.MAV_CMD_DO_CHANGE_SPEED  # 177, 178
+FENCE_RETURN_POINT = mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT  # 5000
+FENCE_POLYGON_INCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION  # 5001
+FENCE_POLYGON_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION  # 5002
+FENCE_CIRCLE_INCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION  # 5003
+FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION  # 5004
+RALLY_POINT = mavlink.MAV_CMD_NAV_RALLY_POINT  # 5100
 
 # --- timing and identities ----------------------------------------------------------------------
 RETRY_S = 0.5  # re-request the expected item after this long without it
@@ -64,27 +71,27 @@ Outgoing = tuple[mavlink.MAVLink_message, Sender]
 
 
 # --- validation ----------------------------------------------------------------------------------
-def _lat_lon(item: MissionItem) -> int:
+def _lat_lon(item: MissionItemInt) -> int:
     if abs(item.x) > LAT_MAX_E7:
         return INVALID_PARAM5
     return INVALID_PARAM6 if abs(item.y) > LON_MAX_E7 else ACCEPTED
 
 
-def _altitude(item: MissionItem) -> int:
+def _altitude(item: MissionItemInt) -> int:
     return ACCEPTED if math.isfinite(item.z) else INVALID_PARAM7
 
 
-def _duration(item: MissionItem) -> int:
+def _duration(item: MissionItemInt) -> int:
     """param1 = hold / loiter / delay time, s."""
     return ACCEPTED if math.isfinite(item.param1) and item.param1 >= 0 else INVALID_PARAM1
 
 
-def _acceptance_radius(item: MissionItem) -> int:
+def _acceptance_radius(item: MissionItemInt) -> int:
     """param2 = acceptance radius, m (0 = default)."""
     return ACCEPTED if math.isfinite(item.param2) and item.param2 >= 0 else INVALID_PARAM2
 
 
-def _speed(item: MissionItem) -> int:
+def _speed(item: MissionItemInt) -> int:
     """param2 = speed, m/s (-1 = no change)."""
     s = item.param2
     return ACCEPTED if s == -1 or (math.isfinite(s) and s > 0) else INVALID_PARAM2
@@ -94,18 +101,18 @@ def _whole_at_least(v: float, lo: int) -> bool:
     return math.isfinite(v) and float(v).is_integer() and v >= lo
 
 
-def _jump(item: MissionItem) -> int:
+def _jump(item: MissionItemInt) -> int:
     """param1 = target seq, param2 = repeat count (-1 = forever)."""
     if not _whole_at_least(item.param1, 0):
         return INVALID_PARAM1
     return ACCEPTED if _whole_at_least(item.param2, -1) else INVALID_PARAM2
 
 
-def _vertex_count(item: MissionItem) -> int:
+def _vertex_count(item: MissionItemInt) -> int:
     return ACCEPTED if _whole_at_least(item.param1, 3) else INVALID_PARAM1
 
 
-def _circle_radius(item: MissionItem) -> int:
+def _circle_radius(item: MissionItemInt) -> int:
     """param1 = radius, m."""
     return ACCEPTED if math.isfinite(item.param1) and item.param1 > 0 else INVALID_PARAM1
 
@@ -113,7 +120,7 @@ def _circle_radius(item: MissionItem) -> int:
 @dataclass(frozen=True)
 class _Spec:
     frames: frozenset[int]
-    checks: tuple[Callable[[MissionItem], int], ...] = ()
+    checks: tuple[Callable[[MissionItemInt], int], ...] = ()
 
 
 _POSITION = (_lat_lon, _altitude)
@@ -135,7 +142,7 @@ _SPECS: dict[tuple[int, int], _Spec] = {
 }
 
 
-def validate(item: MissionItem) -> int:
+def validate(item: MissionItemInt) -> int:
     """MAV_MISSION_RESULT of one item for its mission_type: UNSUPPORTED for a command this vehicle
     does not fly, UNSUPPORTED_FRAME for a frame it does not take, INVALID_PARAMn for a bad value
     (x = param5 lat degE7, y = param6 lon degE7, z = param7 altitude m), else ACCEPTED."""
@@ -151,7 +158,7 @@ def validate(item: MissionItem) -> int:
     return ACCEPTED
 
 
-def _polygons_complete(items: Sequence[MissionItem]) -> bool:
+def _polygons_complete(items: Sequence[MissionItemInt]) -> bool:
     """Every polygon is param1 consecutive vertices of one command, each with that param1."""
     i = 0
     while i < len(items):
@@ -166,7 +173,7 @@ def _polygons_complete(items: Sequence[MissionItem]) -> bool:
     return True
 
 
-def validate_items(items: Sequence[MissionItem]) -> int:
+def validate_items(items: Sequence[MissionItemInt]) -> int:
     """MAV_MISSION_RESULT of a whole list (each item valid, then the cross-item checks: DO_JUMP
     targets inside the list, fence polygons complete); both failures give INVALID_PARAM1."""
     for item in items:
@@ -182,7 +189,7 @@ def validate_items(items: Sequence[MissionItem]) -> int:
 _PACKED = struct.Struct("<HBH4d2qdBBB")
 
 
-def opaque_id(items: Sequence[MissionItem]) -> int:
+def opaque_id(items: Sequence[MissionItemInt]) -> int:
     """CRC32 of the items' packed fields; 0 for an empty list."""
     crc = 0
     for i in items:
@@ -192,20 +199,20 @@ def opaque_id(items: Sequence[MissionItem]) -> int:
 
 
 class MissionStore:
-    """The stored mission, fence and rally lists (tuples of MissionItem, seq = index), each with its
+    """The stored mission, fence and rally lists (tuples of MissionItemInt, seq = index), each with its
     opaque id; a list is only ever replaced whole."""
 
     def __init__(self):
-        self._items: dict[int, tuple[MissionItem, ...]] = {t: () for t in MISSION_TYPES}
+        self._items: dict[int, tuple[MissionItemInt, ...]] = {t: () for t in MISSION_TYPES}
         self._ids: dict[int, int] = {t: 0 for t in MISSION_TYPES}
 
-    def items(self, mission_type: int) -> tuple[MissionItem, ...]:
+    def items(self, mission_type: int) -> tuple[MissionItemInt, ...]:
         return self._items[mission_type]
 
     def opaque_id(self, mission_type: int) -> int:
         return self._ids[mission_type]
 
-    def replace(self, mission_type: int, items: Sequence[MissionItem]) -> None:
+    def replace(self, mission_type: int, items: Sequence[MissionItemInt]) -> None:
         self._items[mission_type] = tuple(items)
         self._ids[mission_type] = opaque_id(items)
 
@@ -223,13 +230,13 @@ def _xy_scale(frame: int) -> float:
     return 1.0 if frame == FRAME_MISSION else 1e7
 
 
-def item_from_message(msg) -> MissionItem:
-    """The MissionItem of a MISSION_ITEM_INT, or of a legacy MISSION_ITEM (float lat/lon deg to degE7)."""
+def item_from_message(msg) -> MissionItemInt:
+    """The MissionItemInt of a MISSION_ITEM_INT, or of a legacy MISSION_ITEM (float lat/lon deg to degE7)."""
     x, y = msg.x, msg.y
     if msg.get_type() == "MISSION_ITEM":
         scale = _xy_scale(msg.frame)
         x, y = _to_int32(x, scale), _to_int32(y, scale)
-    return MissionItem(msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z,
+    return MissionItemInt(msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z,
                        msg.current, msg.autocontinue, msg.mission_type)
 
 
@@ -240,7 +247,7 @@ class _Upload:
     sender: Sender
     mission_type: int
     count: int
-    items: tuple[MissionItem, ...]
+    items: tuple[MissionItemInt, ...]
     t_recv: float  # last message from the GCS that moved the upload (COUNT, item), s
     t_sent: float  # last MISSION_REQUEST_INT sent, s
 
@@ -253,7 +260,7 @@ class MissionProtocol:
     itself). While one GCS uploads, every transfer message of any other gets MISSION_ACK ERROR."""
 
     def __init__(self, store: MissionStore, mav: mavlink.MAVLink, max_items: int = 500,
-                 on_change: Callable[[int, tuple[MissionItem, ...]], None] | None = None,
+                 on_change: Callable[[int, tuple[MissionItemInt, ...]], None] | None = None,
                  on_set_current: Callable[[int], bool] | None = None):
         self.store = store
         self._mav = mav
@@ -319,7 +326,7 @@ class MissionProtocol:
         dest = up.sender
         return [(self._mav.mission_request_int_encode(dest[0], dest[1], len(up.items), up.mission_type), dest)]
 
-    def _replace(self, mission_type: int, items: Sequence[MissionItem], dest: Sender) -> list[Outgoing]:
+    def _replace(self, mission_type: int, items: Sequence[MissionItemInt], dest: Sender) -> list[Outgoing]:
         self.store.replace(mission_type, items)
         if self._on_change is not None:
             self._on_change(mission_type, self.store.items(mission_type))

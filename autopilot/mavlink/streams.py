@@ -7,7 +7,7 @@ import math
 from pymavlink.dialects.v20 import common as mavlink
 
 M = mavlink
-# PX4's configure_streams_to_default (notes/px4-protocol.md 2.3): "normal" for the GCS link,
+# PX4's configure_streams_to_default (docs/px4-reference.md#stream-rates): "normal" for the GCS link,
 # "onboard" for the API link; Hz. GPS_RAW_INT "unlimited" there: at the GPS rate (10 Hz) here.
 GCS_RATES_HZ = {
     M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_ATTITUDE: 15.0, M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0,

@@ -17,7 +17,8 @@ from coax_model import frames
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
 from coax_model.samples import GpsSample
 
-from autopilot.mavlink.messages import CAPABILITIES, FLIGHT_SW_VERSION, MAV_AUTOPILOT_PX4, MAV_TYPE_COAXIAL, protocol_version, sw_version
+from autopilot.mavlink.messages import (CAPABILITIES, FLIGHT_SW_VERSION, MAV_AUTOPILOT_PX4, MAV_TYPE_COAXIAL,
+                                        MSG_ID_PROTOCOL_VERSION, protocol_version, sw_version)
 
 # SYS_STATUS sensor bits (MAV_SYS_STATUS_SENSOR)
 S = mavlink
@@ -30,6 +31,7 @@ CONTROL_BITS = (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_
                 | S.MAV_SYS_STATUS_AHRS | S.MAV_SYS_STATUS_SENSOR_BATTERY)
 PREARM_CHECK = S.MAV_SYS_STATUS_PREARM_CHECK  # 2^28: MAVSDK's is_armable
 EXTENSION_USED = S.MAV_SYS_STATUS_EXTENSION_USED  # 2^31, as PX4 sets it
+UINT16_MAX = 65535  # also MAVLink's "unknown" in uint16 fields (eph, epv, vel, cog, total)
 
 
 @dataclass(frozen=True)
@@ -54,7 +56,7 @@ class Snapshot:
     gps: GpsSample | None
     actuators: np.ndarray  # [tau_p N m, tau_r N m, w1 rad/s, w2 rad/s] as commanded
     actuator_limits: np.ndarray  # magnitude limits of the same (N m, N m, rad/s, rad/s)
-    battery_v: float
+    battery_v: float  # the battery estimate (autopilot.flight.battery); NaN: unknown (no battery data)
     battery_a: float
     battery_remaining: float  # 0..1
     battery_used_mah: float
@@ -90,7 +92,12 @@ def _i(x: float, lo: int = -(2**31), hi: int = 2**31 - 1) -> int:
 
 
 def _u16(x: float) -> int:
-    return _i(x, 0, 65535)
+    return _i(x, 0, UINT16_MAX)
+
+
+def _battery(x: float, scale: float, hi: int, unknown: int = -1) -> int:
+    """A battery field: x * scale rounded, clamped to [0, hi]; MAVLink's ``unknown`` if x is NaN."""
+    return _i(x * scale, 0, hi) if math.isfinite(x) else unknown
 
 
 def _degE7(x: float) -> int:
@@ -99,7 +106,7 @@ def _degE7(x: float) -> int:
 
 def heartbeat(s: Snapshot, mav):
     status = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
-    return mav.heartbeat_encode(MAV_TYPE_COAXIAL, MAV_AUTOPILOT_PX4, s.base_mode, s.custom_mode, status, 3)
+    return mav.heartbeat_encode(MAV_TYPE_COAXIAL, MAV_AUTOPILOT_PX4, s.base_mode, s.custom_mode, status)
 
 
 def attitude(s: Snapshot, mav):
@@ -126,7 +133,8 @@ def global_position_int(s: Snapshot, mav):
 def gps_raw_int(s: Snapshot, mav):
     g = s.gps
     if g is None:
-        return mav.gps_raw_int_encode(s.us, 0, 0, 0, 0, 65535, 65535, 65535, 65535, 0)
+        u = UINT16_MAX
+        return mav.gps_raw_int_encode(s.us, mavlink.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, u, u, u, u, 0)
     vh = math.hypot(g.vel_ned[0], g.vel_ned[1])
     cog = _i(math.degrees(math.atan2(g.vel_ned[1], g.vel_ned[0])) % 360.0 * 100) % 36000
     return mav.gps_raw_int_encode(_i(g.t * 1e6), g.fix_type, _degE7(g.lat_deg), _degE7(g.lon_deg),
@@ -142,8 +150,9 @@ def sys_status(s: Snapshot, mav):
     health = EXTENSION_USED | CONTROL_BITS | (PREARM_CHECK if s.armable else 0)
     for name, ok in s.sensors_healthy.items():
         health |= SENSOR_BITS[name] if ok else 0
-    return mav.sys_status_encode(present, present, health, 0, _i(s.battery_v * 1000),
-                                 _i(s.battery_a * 100), _i(s.battery_remaining * 100), 0, 0, 0, 0, 0, 0)
+    return mav.sys_status_encode(present, present, health, 0, _battery(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX),
+                                 _battery(s.battery_a, 100, 2**15 - 1), _battery(s.battery_remaining, 100, 100),
+                                 0, 0, 0, 0, 0, 0)
 
 
 def extended_sys_state(s: Snapshot, mav):
@@ -175,11 +184,14 @@ def altitude(s: Snapshot, mav):
 
 
 def battery_status(s: Snapshot, mav):
-    cells = [65535] * 10
-    cells[0] = _i(s.battery_v * 1000, 0, 65534)
-    return mav.battery_status_encode(0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 32767,
-                                     cells, _i(s.battery_a * 100), _i(s.battery_used_mah), -1,
-                                     _i(s.battery_remaining * 100))
+    """The pack voltage in cell 0 (cell voltages unknown), mV; current cA; consumed mAh;
+    remaining %; unknown values as MAVLink's UINT16_MAX / -1; temperature unknown."""
+    cells = [UINT16_MAX] * 10
+    cells[0] = _battery(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX)
+    return mav.battery_status_encode(0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 2**15 - 1,
+                                     cells, _battery(s.battery_a, 100, 2**15 - 1),
+                                     _battery(s.battery_used_mah, 1, 2**31 - 1), -1,
+                                     _battery(s.battery_remaining, 100, 100))
 
 
 def servo_output_raw(s: Snapshot, mav):
@@ -200,7 +212,7 @@ def estimator_status(s: Snapshot, mav):
 
 
 def mission_current(s: Snapshot, mav):
-    total = s.mission_total if s.mission_total else 65535
+    total = s.mission_total if s.mission_total else UINT16_MAX
     return mav.mission_current_encode(s.mission_seq, total, s.mission_state, s.mission_mode)
 
 
@@ -233,5 +245,5 @@ BUILDERS: dict[int, Callable[[Snapshot, object], object]] = {
     mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS: estimator_status,
     mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: mission_current,
     mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
-    300: _protocol_version,
+    MSG_ID_PROTOCOL_VERSION: _protocol_version,
 }

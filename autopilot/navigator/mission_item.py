@@ -1,14 +1,21 @@
 """A mission, fence or rally item as the MAVLink mission protocol carries it (MISSION_ITEM_INT
-fields, unscaled). Stored as received; ``autopilot.commander.vehicle`` turns mission items into a plan."""
+fields, unscaled). Stored as received; ``autopilot.navigator.mission`` flies mission items."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-MISSION, FENCE, RALLY = 0, 1, 2  # MAV_MISSION_TYPE
+from pymavlink.dialects.v20 import common as mavlink
+
+M = mavlink
+MISSION, FENCE, RALLY = M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY
+# Altitudes relative to home (terrain frames too: the ground is flat), and AMSL.
+RELATIVE_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                   M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
+AMSL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)
 
 
 @dataclass(frozen=True)
-class MissionItem:
+class MissionItemInt:
     seq: int
     frame: int  # MAV_FRAME
     command: int  # MAV_CMD

@@ -1,35 +1,12 @@
-"""Barometer: ISA static pressure at the vehicle's altitude, with noise and drift."""
+"""Barometer: ISA static pressure at the vehicle's altitude (coax_model.environment), with noise and drift."""
 from __future__ import annotations
 
 import numpy as np
 
 from coax_model.airframe import BaroSensor
+from coax_model.environment import isa_altitude_m, isa_pressure_pa, isa_temperature_k
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, TruthSample
-
-# International Standard Atmosphere, troposphere (ICAO Doc 7488); altitudes are taken as
-# geopotential (the difference is 0.04 m at 500 m).
-ISA_P0 = 101325.0  # Pa at sea level
-ISA_T0 = 288.15  # K at sea level
-ISA_LAPSE = 0.0065  # K/m
-ISA_R = 287.05287  # J/(kg K), dry air
-ISA_G0 = 9.80665  # m/s^2
-_EXP = ISA_G0 / (ISA_R * ISA_LAPSE)  # 5.25588
-
-
-def isa_temperature(alt_m: float) -> float:
-    """ISA temperature (K) at altitude alt_m (m AMSL)."""
-    return ISA_T0 - ISA_LAPSE * alt_m
-
-
-def isa_pressure(alt_m: float) -> float:
-    """ISA static pressure (Pa) at altitude alt_m (m AMSL)."""
-    return ISA_P0 * (isa_temperature(alt_m) / ISA_T0) ** _EXP
-
-
-def isa_altitude(pressure_pa: float) -> float:
-    """Pressure altitude (m AMSL): the inverse of :func:`isa_pressure`."""
-    return ISA_T0 / ISA_LAPSE * (1.0 - (pressure_pa / ISA_P0) ** (1.0 / _EXP))
 
 
 class BaroModel:
@@ -47,5 +24,5 @@ class BaroModel:
     def sample(self, t: float, truth: TruthSample) -> BaroSample:
         alt = self._home_alt + float(truth.pos_w[2])
         noise = self._cfg.noise_pa * self._rng.standard_normal()
-        p = isa_pressure(alt) + self._cfg.drift_pa_per_s * t + noise
-        return BaroSample(t, p, isa_temperature(alt) - 273.15, isa_altitude(p))
+        p = isa_pressure_pa(alt) + self._cfg.drift_pa_per_s * t + noise
+        return BaroSample(t, p, isa_temperature_k(alt) - 273.15, isa_altitude_m(p))

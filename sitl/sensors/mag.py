@@ -1,28 +1,21 @@
 """Magnetometer: the constant Earth field at home, seen in body FRD, with noise and bias."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from coax_model.airframe import MagSensor
+from coax_model.environment import earth_field_ned_gauss
 from coax_model.frames import R_ned_frd_from_R_wb
 from coax_model.samples import MagSample, TruthSample
 
 from sitl.sensors.noise import TriaxialError
 
 
-def earth_field_ned(declination_deg: float, inclination_deg: float, strength_gauss: float) -> np.ndarray:
-    """Field vector (gauss) in NED from declination (east of north), inclination (down)."""
-    d, i = math.radians(declination_deg), math.radians(inclination_deg)
-    return strength_gauss * np.array([math.cos(i) * math.cos(d), math.cos(i) * math.sin(d), math.sin(i)])
-
-
 class MagModel:
     """B_frd = R_ned_frd^T B_ned plus a TriaxialError (gauss); the field does not vary in space."""
 
     def __init__(self, cfg: MagSensor, rng: np.random.Generator):
-        self.field_ned_gauss = earth_field_ned(cfg.declination_deg, cfg.inclination_deg, cfg.strength_gauss)
+        self.field_ned_gauss = earth_field_ned_gauss(cfg.declination_deg, cfg.inclination_deg, cfg.strength_gauss)
         self._error = TriaxialError(cfg.noise, cfg.rate_hz, rng)
 
     @property

@@ -14,21 +14,22 @@ mavlink = wire.mavlink
 AF = load_airframe()
 SCALING = wire.ActuatorScaling.from_airframe(AF)
 _RANGES = {"uint8_t": (0, 255), "uint16_t": (0, 65535), "uint32_t": (0, 2**32 - 1), "uint64_t": (0, 2**64 - 1),
-           "int16_t": (-32768, 32767), "int32_t": (-2**31, 2**31 - 1)}
+           "int8_t": (-128, 127), "int16_t": (-32768, 32767), "int32_t": (-2**31, 2**31 - 1)}
 
 
 def random_fields(cls, rng) -> tuple:
     """Constructor fields of cls: random values, about a third of them zero (payloads get
     truncated), float32-exact floats incl. inf and NaN."""
     out = []
-    for name, typ in zip(cls.fieldnames, cls.fieldtypes):
+    for name, typ in zip(cls.fieldnames, cls.fieldtypes, strict=True):
         n = cls.array_lengths[cls.ordered_fieldnames.index(name)] or 1
 
-        def one():
+        def one(typ=typ):
             if rng.random() < 0.3:
                 return 0.0 if typ == "float" else 0
             if typ == "float":
-                return float(np.float32(rng.choice([rng.normal(0, 100), np.inf, -np.inf, np.nan], p=[.9, .03, .03, .04])))
+                x = rng.choice([rng.normal(0, 100), np.inf, -np.inf, np.nan], p=[.9, .03, .03, .04])
+                return float(np.float32(x))
             lo, hi = _RANGES[typ]
             return int(rng.integers(lo, hi, endpoint=True, dtype=np.uint64 if typ == "uint64_t" else np.int64))
         if typ == "char":
@@ -41,7 +42,7 @@ def random_fields(cls, rng) -> tuple:
 def same(a, b) -> bool:
     """Values equal, floats bit for bit (NaN included)."""
     if isinstance(a, list):
-        return isinstance(b, list) and len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+        return isinstance(b, list) and len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, float):
         return isinstance(b, float) and struct.pack("<d", a) == struct.pack("<d", b)
     return a == b and type(a) is type(b)
@@ -69,8 +70,8 @@ def test_frames_byte_identical_and_decoded_identically():
         assert same_message(fast, ref), (fast, ref)
 
 
-def _stream(rng) -> bytes:
-    """Step frames mixed with other messages, MAVLink 1, a bad CRC and garbage."""
+def _stream(rng) -> list[bytes]:
+    """Step frames mixed with other messages, MAVLink 1, a bad CRC and garbage (the parts)."""
     tx, tx1 = wire.new_mavlink(1, 200), mavlink.MAVLink(None, 3, 4)
     core = SimulatorCore(AF, seed=3)
     parts = []
@@ -91,8 +92,9 @@ def _stream(rng) -> bytes:
             bad[-1] ^= 0x5A
             parts.append(bytes(bad))
         elif r == 5:
-            parts.append(mavlink.MAVLink_debug_vect_message(b"SERVO_ENC", 5, 1.0, 2.0, 0.0).pack(tx1, force_mavlink1=True))
-    return b"".join(parts)
+            v1 = mavlink.MAVLink_debug_vect_message(b"SERVO_ENC", 5, 1.0, 2.0, 0.0)
+            parts.append(v1.pack(tx1, force_mavlink1=True))
+    return parts
 
 
 def _parse_all(mav, chunks) -> list:
@@ -101,21 +103,26 @@ def _parse_all(mav, chunks) -> list:
 
 def test_other_frames_go_to_pymavlink_and_results_match():
     rng = np.random.default_rng(2)
-    data = _stream(rng)
-    cuts = [0, *sorted(rng.choice(np.arange(1, len(data)), 120, replace=False).tolist()), len(data)]
-    for chunks in ([data], [data[a:b] for a, b in zip(cuts, cuts[1:])]):
+    parts = _stream(rng)
+    data = b"".join(parts)
+    # the first frame split (pymavlink), the rest of step 0, step 1 whole (fast again: pymavlink's
+    # buffer drained), then random cuts
+    end0, end1 = np.cumsum([len(p) for p in parts[:2]]).tolist()
+    cuts = [0, 11, end0, end1, *sorted(rng.choice(np.arange(end1 + 1, len(data)), 120, replace=False).tolist()),
+            len(data)]
+    for chunks in ([data], [data[a:b] for a, b in zip(cuts, cuts[1:], strict=False)]):
         ref = _parse_all(wire.new_mavlink(0, 0), chunks)
         fast = _parse_all(wire.new_mavlink(0, 0, fast=True), chunks)
         assert len(fast) == len(ref) > 100
         n_fast = 0
-        for f, r in zip(fast, ref):
+        for f, r in zip(fast, ref, strict=True):
             if isinstance(f, fastcodec.FastMessage):
                 assert same_message(f, r)
                 n_fast += 1
             else:  # pymavlink's own objects, bad data included
                 assert type(f) is type(r) and f.get_msgId() == r.get_msgId()
                 assert (f.to_dict() == r.to_dict()) if r.get_msgId() >= 0 else bytes(f.data) == bytes(r.data)
-        assert n_fast > 0  # up to the first foreign byte; after a split frame, once pymavlink's buffer drains
+        assert n_fast >= 2  # up to the first foreign byte; after a split frame, once pymavlink's buffer drains
 
 
 def test_step_and_actuator_frames_equal_packed_messages():

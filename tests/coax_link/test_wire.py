@@ -5,13 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from coax_model import frames
 from coax_link import wire
+from coax_model import frames
 from coax_model.airframe import load_airframe
 from coax_model.frames import Home
-from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
+from coax_model.samples import BaroSample, BatterySample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
 from sitl.core import SimulatorCore
 
+M = wire.mavlink
 AF = load_airframe()
 SCALING = wire.ActuatorScaling.from_airframe(AF)
 
@@ -20,7 +21,7 @@ def over_the_wire(msgs):
     """Pack with one MAVLink(None) instance, parse the whole buffer with another."""
     tx, rx = wire.new_mavlink(1, 200), wire.new_mavlink(0, 0)
     parsed = rx.parse_buffer(b"".join(wire.pack(tx, m) for m in msgs))
-    assert len(parsed) == len(msgs) and all(p.get_msgId() == m.get_msgId() for p, m in zip(parsed, msgs))
+    assert len(parsed) == len(msgs) and all(p.get_msgId() == m.get_msgId() for p, m in zip(parsed, msgs, strict=True))
     return parsed
 
 
@@ -53,6 +54,8 @@ def random_step(rng, k):
         out.append(GpsSample(t, 47.397742 + rng.normal(0, 0.01), 8.545594 + rng.normal(0, 0.01),
                              488 + rng.normal(0, 50), rng.normal(0, 5, 3), 3, rng.uniform(0.1, 3),
                              rng.uniform(0.1, 5), int(rng.integers(4, 20))))
+    if rng.random() < 0.3:
+        out.append(BatterySample(t, rng.uniform(0, 140), rng.uniform(0, 400), rng.uniform(0, 1e5), rng.uniform(0, 1)))
     return out
 
 
@@ -63,27 +66,29 @@ def test_random_samples_bit_identical_to_parsed_messages():
         decoded = wire.decode_step(over_the_wire(wire.encode_step(samples)))
         quantized = wire.quantize_samples(samples)
         assert len(decoded) == len(quantized) == len(samples)
-        for d, q in zip(decoded, quantized):
+        for d, q in zip(decoded, quantized, strict=True):
             assert same_bits(d, q), (d, q)
 
 
 def test_sensor_suite_samples_bit_identical_and_in_suite_order():
-    """Real samples from a SensorSuite, 3 s (GPS fixes included): wire order is GPS, servo,
-    HIL_SENSOR; decoded order is the suite's; values are quantize_samples' bit for bit."""
+    """Real samples from a SimulatorCore, 3 s (GPS fixes and battery included): wire order is GPS,
+    servo, battery, HIL_SENSOR; decoded order is the core's; values are quantize_samples' bit for bit."""
     core = SimulatorCore(AF, seed=3)
-    n_gps = 0
-    for k in range(750):
+    n_gps = n_battery = 0
+    for _ in range(750):
         samples, _ = core.sensor_step()
         msgs = wire.encode_step(samples)
         assert msgs[-1].get_msgId() == wire.MSG_HIL_SENSOR
         decoded = wire.decode_step(over_the_wire(msgs))
         assert [type(s) for s in decoded] == [type(s) for s in samples]
-        for d, q in zip(decoded, wire.quantize_samples(samples)):
+        for d, q in zip(decoded, wire.quantize_samples(samples), strict=True):
             assert same_bits(d, q)
         n_gps += sum(isinstance(s, GpsSample) for s in samples)
+        n_battery += sum(isinstance(s, BatterySample) for s in samples)
         core.apply(np.zeros(4), False)
         core.advance()
     assert n_gps == 28  # due every 25 ticks; the first fix once the 120 ms history exists (tick 50)
+    assert n_battery == 30  # every 25 ticks from tick 0
 
 
 def test_quantization_is_float32_and_integers():
@@ -146,6 +151,39 @@ def test_servo_encoder_message():
     assert same_bits(wire.decode_servo(p), wire.quantize_servo(s))
     other = wire.mavlink.MAVLink_debug_vect_message(b"OTHER", 8000, 1.0, 2.0, 3.0)
     assert wire.decode_servo(other) is None and wire.decode_message(other) == []
+
+
+def test_battery_status_units_and_unknowns():
+    s = BatterySample(0.1, 12.1234, 11.356, 812.6, 0.8374)
+    m = wire.encode_battery(s)
+    assert (m.id, m.battery_function, m.type) == (0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO)
+    assert m.voltages == [12123] + [65535] * 9  # mV in cell 0, cell voltages unknown
+    assert (m.current_battery, m.current_consumed, m.battery_remaining) == (1136, 813, 84)  # cA, mAh, %
+    assert (m.temperature, m.energy_consumed) == (32767, -1)  # unknown
+    (p,) = over_the_wire([m])
+    d = wire.decode_battery(p, 100_000)
+    assert same_bits(d, wire.quantize_battery(s))
+    assert (d.t, d.voltage_v, d.current_a, d.used_mah, d.remaining) == (0.1, 12.123, 11.36, 813.0, 0.84)
+    unknown = wire.encode_battery(BatterySample(0.1, math.nan, math.nan, math.nan, math.nan))
+    assert unknown.voltages == [65535] * 10
+    assert (unknown.current_battery, unknown.current_consumed, unknown.battery_remaining) == (-1, -1, -1)
+    u = wire.decode_battery(unknown, 100_000)
+    assert all(math.isnan(x) for x in (u.voltage_v, u.current_a, u.used_mah, u.remaining))
+    big = wire.encode_battery(BatterySample(0.1, 67.2, 500.0, 1.0, 1.5))  # 16S: above 65.534 V
+    assert big.voltages[:3] == [65534, 1666, 65535] and wire.decode_battery(big, 0).voltage_v == 67.2
+    assert (big.current_battery, big.battery_remaining) == (32767, 100)  # clamped
+    with pytest.raises(ValueError, match="no time"):
+        wire.decode_message(p)
+
+
+def test_battery_status_belongs_to_its_step():
+    imu = ImuSample(0.1, np.array([0.0, 0.0, -9.81]), np.zeros(3))
+    bat = BatterySample(0.1, 12.0, 1.0, 2.0, 0.9)
+    msgs = wire.encode_step([imu, bat])
+    assert [m.get_type() for m in msgs] == ["BATTERY_STATUS", "HIL_SENSOR"]
+    assert [type(x) for x in wire.decode_step(over_the_wire(msgs))] == [ImuSample, BatterySample]
+    with pytest.raises(ValueError, match="battery sample at t = 0.104"):
+        wire.encode_step([imu, BatterySample(0.104, 12.0, 1.0, 2.0, 0.9)])
 
 
 def test_step_assembler_closes_on_hil_sensor():

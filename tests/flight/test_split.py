@@ -5,6 +5,7 @@ import socket
 import numpy as np
 import pytest
 
+from autopilot.flight.control.design import ControllerConfig
 from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
 from coax_sim.scenarios import ScenarioParams
@@ -13,14 +14,16 @@ from coax_sim.split import fly_split
 pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
 
 AF = load_airframe()
-INSTANCE = 21  # TCP 4581: away from the other tests' instances (test_gcs_flights uses 11-15)
+INSTANCE = 21  # TCP 4581 (and 4582): away from the other tests' instances (test_gcs_flights uses 11-15)
 
 
 def test_split_equals_in_process_bit_for_bit(tmp_path):
-    split = fly_split("takeoff", out_dir=tmp_path, estimator="ekf", seed=5, instance=INSTANCE)
-    inproc = fly("takeoff", plant_airframe=AF, estimator="ekf", seed=5)
+    """Also with a controller that is not the default: it reaches the autopilot process as flags."""
+    controller = ControllerConfig(feedforward=False, integral=False)
+    split = fly_split("takeoff", out_dir=tmp_path, estimator="ekf", seed=5, instance=INSTANCE, controller=controller)
+    inproc = fly("takeoff", plant_airframe=AF, estimator="ekf", seed=5, controller=controller)
     n = len(split.data.t)
-    assert n > 4000 and split.metrics["landed_and_disarmed"]
+    assert n > 4000 and split.metrics["landed_and_disarmed"] and split.metrics["feedforward"] is False
     for key in ("t", "truth", "estimate", "command", "applied", "reference"):
         assert np.array_equal(getattr(split.data, key), getattr(inproc.data, key)[:n], equal_nan=True), key
     for key in ("rms_pos_err_m", "max_pos_err_m", "ekf_rms_pos_err_m", "gps_rms_horiz_err_m"):
@@ -34,7 +37,7 @@ def test_split_truth_helix_tracks_on_the_quantised_ground_truth(tmp_path):
     """--estimator truth over the wire flies on HIL_STATE_QUATERNION (+ SERVO_ENC): quantised,
     so not bit-identical to the in-process truth flight, but within a few cm of it."""
     params = ScenarioParams(t_start=8.0, t_end=28.0, period=10.0)
-    split = fly_split("helix", out_dir=tmp_path, estimator="truth", params=params, instance=INSTANCE)
+    split = fly_split("helix", out_dir=tmp_path, estimator="truth", params=params, instance=INSTANCE + 1)
     inproc = fly("helix", plant_airframe=AF, estimator="truth", params=params)
     m = split.metrics
     assert m["landed_and_disarmed"] and m["rms_pos_err_m"] <= 0.03 and m["max_pos_err_m"] <= 0.1

@@ -6,7 +6,7 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, Health, LandedState
 
 from gcs_scripts import common
 from gcs_scripts.common import SimClock, State, budget, format_progress, health_problems
-from gcs_scripts.geometry import Helix, Waypoint
+from gcs_scripts.geometry import HelixPath, Waypoint
 from gcs_scripts.offboard_helix import next_tick, setpoint
 
 
@@ -98,7 +98,7 @@ def test_next_tick_is_strictly_later_and_skips_missed_ticks():
 
 
 def test_offboard_setpoint_is_ned_with_the_path_velocity_and_holds_the_end():
-    h = Helix(radius=2.0, turns=0.25, climb=1.0, start=Waypoint(0.0, 0.0, 2.0))
+    h = HelixPath(radius=2.0, turns=0.25, climb=1.0, start=Waypoint(0.0, 0.0, 2.0))
     sp, vel, acc = setpoint(h, 0.0, 10.0, 45.0)
     assert (sp.north_m, sp.east_m, sp.down_m, sp.yaw_deg) == pytest.approx((0.0, 0.0, -2.0, 45.0))
     # at the start the circle heads north (counter-clockwise about a centre to the west), climbing

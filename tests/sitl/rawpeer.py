@@ -63,7 +63,7 @@ class RawPeer:
                 self.sim_addr = addr
             else:
                 data = self.sock.recv(65536)
-        except socket.timeout:
+        except TimeoutError:
             return False
         if not data:
             raise EOFError("simulator closed the connection")

@@ -26,7 +26,7 @@ def stop(proc, sig):
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.communicate()
-        raise AssertionError("coax-sitl did not stop")
+        raise AssertionError("coax-sitl did not stop") from None
     return proc.returncode, err
 
 

@@ -26,7 +26,7 @@ def test_periods_and_clock():
     assert (core.rate_hz, core.period_us, core.substeps) == (250, 4000, 4)
     samples, truth = core.sensor_step()
     assert truth.t == 0.0 and [type(s).__name__ for s in samples] == ["ImuSample", "ServoSample", "BaroSample",
-                                                                       "MagSample"]
+                                                                       "MagSample", "BatterySample"]
     core.apply(np.zeros(4), False)
     core.advance()
     assert core.tick == 1 and core.time_usec == 4000 and core.plant.t == pytest.approx(0.004)
@@ -87,6 +87,7 @@ def test_truth_log_rows():
 
 def test_servo_disarmed_setting_is_validated_and_optional():
     import tomllib
+
     from coax_model.airframe import DEFAULT_AIRFRAME
     data = tomllib.loads(DEFAULT_AIRFRAME.read_text())
     for k in ("disarmed", "disarmed_kp", "disarmed_kd"):

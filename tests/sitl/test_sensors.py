@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from coax_model.airframe import NoiseModel, load_airframe
+from coax_model.environment import isa_altitude_m, isa_pressure_pa
 from coax_model.frames import Home, enu_to_ned, geodetic_to_ned
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
 from sitl.plant import Plant, PlantOptions
-from tests.airframe_checks import BASE, assert_names_key_and_file
-from sitl.sensors import (PresetError, SchedulingError, SensorSuite, isa_altitude, isa_pressure,
-                          sensor_config, truth_from_plant)
+from sitl.sensors import PresetError, SchedulingError, SensorSuite, sensor_config, truth_from_plant
 from sitl.sensors.noise import GaussMarkov
+from tests.airframe_checks import BASE, assert_names_key_and_file
 
 AF = load_airframe()
 G = AF.environment.g
@@ -140,29 +140,20 @@ def test_quantisation_step_and_range_clamp():
 
 # ---------------------------------------------------------------- barometer
 
-def test_isa_pressure_matches_the_standard_table_and_inverts():
-    assert isa_pressure(0.0) == pytest.approx(101325.0)
-    assert isa_pressure(500.0) == pytest.approx(95461.0, abs=1.0)  # ICAO table: 954.61 hPa
-    assert isa_pressure(11000.0) == pytest.approx(22632.0, abs=2.0)  # tropopause: 226.32 hPa
-    assert isa_pressure(488.0) == pytest.approx(95598.3, abs=0.1)
-    for h in (-100.0, 0.0, 488.0, 490.5, 3000.0):
-        assert isa_altitude(isa_pressure(h)) == pytest.approx(h, abs=1e-6)
-
-
 def test_baro_at_home_altitude_with_noise_and_drift():
     got = run(SensorSuite(PAPER, seed=2), 10000, lambda t: truth(t, pos=(0, 0, 2.0)))[BaroSample]
     p = np.array([s.pressure_pa for s in got])
-    assert p.mean() == pytest.approx(isa_pressure(490.0), abs=5 / math.sqrt(len(p)))
+    assert p.mean() == pytest.approx(isa_pressure_pa(490.0), abs=5 / math.sqrt(len(p)))
     assert p.std() == pytest.approx(1.0, rel=0.1)
     for s in got:
-        assert s.pressure_alt_m == pytest.approx(isa_altitude(s.pressure_pa), abs=1e-9)
+        assert s.pressure_alt_m == pytest.approx(isa_altitude_m(s.pressure_pa), abs=1e-9)
         assert s.temperature_c == pytest.approx(15.0 - 0.0065 * 490.0)
     assert np.mean([s.pressure_alt_m for s in got]) == pytest.approx(490.0, abs=0.01)
 
     drift = dataclasses.replace(PAPER.baro, noise_pa=0.0, drift_pa_per_s=0.5)
     drifting = dataclasses.replace(PAPER, baro=drift)
     last = run(SensorSuite(drifting, seed=2), 2501)[BaroSample][-1]
-    assert last.t == 10.0 and last.pressure_pa == pytest.approx(isa_pressure(488.0) + 5.0)
+    assert last.t == 10.0 and last.pressure_pa == pytest.approx(isa_pressure_pa(488.0) + 5.0)
 
 
 # ---------------------------------------------------------------- magnetometer

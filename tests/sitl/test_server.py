@@ -10,7 +10,6 @@ import pytest
 
 from coax_link import wire
 from sitl.core import SimulatorCore
-
 from tests.sitl.rawpeer import RawPeer
 from tests.sitl.simhelpers import AF, INSTANCE, served
 
@@ -37,10 +36,12 @@ def test_startup_waits_for_heartbeat_then_steps_of_4000_us():
             msgs = peer.step()
             hs = msgs[-1]
             assert hs.time_usec == 4000 * k and hs.id == 0
-            assert types(msgs) == ["HIL_STATE_QUATERNION", "DEBUG_VECT", "HIL_SENSOR"] or (
-                types(msgs) == ["HIL_STATE_QUATERNION", "HIL_GPS", "DEBUG_VECT", "HIL_SENSOR"])
-            assert msgs[0].time_usec == hs.time_usec and msgs[-2].name == "SERVO_ENC"
-            assert msgs[-2].time_usec == hs.time_usec
+            battery = ["BATTERY_STATUS"] if k % 25 == 0 else []  # 10 Hz, from step 0
+            assert types(msgs) in (["HIL_STATE_QUATERNION", "DEBUG_VECT", *battery, "HIL_SENSOR"],
+                                   ["HIL_STATE_QUATERNION", "HIL_GPS", "DEBUG_VECT", *battery, "HIL_SENSOR"])
+            servo = next(m for m in msgs if m.get_type() == "DEBUG_VECT")
+            assert msgs[0].time_usec == hs.time_usec and servo.name == "SERVO_ENC"
+            assert servo.time_usec == hs.time_usec
             assert hs.get_srcSystem() == 1 and hs.get_srcComponent() == 200
             peer.reply(hs.time_usec)
         peer.close()
@@ -50,11 +51,12 @@ def test_units_groups_and_rates_over_two_seconds():
     with served() as srv:
         peer = RawPeer(PORT)
         peer.heartbeat()
-        hs, gps = [], []
-        for k in range(500):
+        hs, gps, bat = [], [], []
+        for _ in range(500):
             msgs = peer.step()
             hs.append(msgs[-1])
             gps += [m for m in msgs if m.get_type() == "HIL_GPS"]
+            bat += [m for m in msgs if m.get_type() == "BATTERY_STATUS"]
             peer.reply(msgs[-1].time_usec)
         peer.close()
         fields = np.array([m.fields_updated for m in hs])
@@ -75,6 +77,12 @@ def test_units_groups_and_rates_over_two_seconds():
         assert g.fix_type == 3 and g.satellites_visible == 10 and (g.eph, g.epv) == (30, 50)  # cm
         assert abs(g.lat - 473977420) < 200 and abs(g.lon - 85455940) < 300  # degE7, metres of noise
         assert abs(g.alt - 488_100) < 3000 and abs(g.vn) < 100  # mm, cm/s
+        assert len(bat) == 20  # 10 Hz
+        b, pack = bat[-1], AF.battery
+        assert b.voltages[0] == pytest.approx(pack.cells * pack.v_charged * 1000, abs=20)  # mV, at rest, full
+        assert b.voltages[1:] == [65535] * 9  # cell voltages unknown
+        assert b.current_battery == round(100 * pack.avionics_w / (pack.cells * pack.v_charged))  # cA, rotors off
+        assert (b.current_consumed, b.battery_remaining, b.energy_consumed, b.temperature) == (0, 100, -1, 32767)
         wait_for(lambda: srv.stats["steps"] == 500)
         assert srv.stats["lockstep_steps"] >= 499  # (step 0 free-runs if the first reply takes > 4 ms)
 
@@ -183,7 +191,7 @@ def test_reconnection_continues_the_same_flight(caplog):
 
 
 def test_set_message_interval_for_ground_truth():
-    with served() as srv:
+    with served():
         peer = RawPeer(PORT)
         peer.heartbeat()
         peer.send(wire.encode_set_message_interval(wire.MSG_HIL_STATE_QUATERNION, -1))

@@ -10,11 +10,13 @@ computed at step k acts during step k+1, so the previous command is a state.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import control
 import numpy as np
 from scipy.linalg import expm
 
+from autopilot.parameters import define, param, param_tuple
 from coax_model.airframe import Airframe
 from coax_model.dynamics import hover_input
 from coax_model.linearize import linearize
@@ -22,26 +24,51 @@ from coax_model.linearize import linearize
 # The paper's weights (12 listed for 16 states): position, attitude, servo angles, then rates.
 PAPER_Q = (200.0, 200.0, 50.0, 5.0, 5.0, 2.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 PAPER_R = (4.0, 4.0, 2.0, 2.0)
+PARAM_GROUP = "Coax LQR"
+_WEIGHT_MAX = 1e6
+# q's states: parameter suffix, what it is, its unit
+_Q_STATES = (("X", "x position", "m"), ("Y", "y position", "m"), ("Z", "z position", "m"),
+             ("PHI", "roll phi", "rad"), ("THE", "pitch theta", "rad"), ("PSI", "yaw psi", "rad"),
+             ("THP", "servo pitch theta_p", "rad"), ("THR", "servo roll theta_r", "rad"))
+
+
+def _weights(defaults: tuple[float, ...], lo: float, *states: tuple[str, str, str]) -> Any:
+    """A weight per state (parameter name, what it weighs, the state's unit), in the field's order."""
+    return param_tuple(*(define(name, w, lo, _WEIGHT_MAX, f"1/{unit}^2" if unit.isalpha() else f"1/({unit})^2",
+                                f"LQR weight on the {what}", group=PARAM_GROUP)
+                         for (name, what, unit), w in zip(states, defaults, strict=True)))
 
 
 @dataclass(frozen=True)
 class LqrWeights:
-    """Diagonal weights. q: 16 states [x y z phi theta psi theta_p theta_r, their rates] (SI);
-    r: inputs [tau_p, tau_r, w1, w2]; q_int: integral of x, y, z error (m s)^-2;
-    q_rotor: rotor-speed states (rad/s)^-2."""
-    q: tuple[float, ...] = PAPER_Q
-    r: tuple[float, ...] = PAPER_R
-    q_int: tuple[float, float, float] = (20.0, 20.0, 20.0)
-    q_rotor: tuple[float, float] = (1e-4, 1e-4)
+    """Diagonal weights, each a parameter (COAX_LQR_*). q: 16 states [x y z phi theta psi
+    theta_p theta_r, their rates] (SI); r: inputs [tau_p, tau_r, w1, w2]; q_int: integral of
+    x, y, z error (m s)^-2; q_rotor: rotor-speed states (rad/s)^-2."""
+    q: tuple[float, ...] = _weights(
+        PAPER_Q, 0.0, *((f"COAX_LQR_Q_{s}", what, unit) for s, what, unit in _Q_STATES),
+        *((f"COAX_LQR_Q_D{s}", f"rate of {what}", f"{unit}/s") for s, what, unit in _Q_STATES))
+    r: tuple[float, ...] = _weights(
+        PAPER_R, 1e-6, ("COAX_LQR_R_TP", "servo torque tau_p", "N m"), ("COAX_LQR_R_TR", "servo torque tau_r", "N m"),
+        ("COAX_LQR_R_W1", "rotor speed command 1", "rad/s"), ("COAX_LQR_R_W2", "rotor speed command 2", "rad/s"))
+    q_int: tuple[float, float, float] = _weights(
+        (20.0, 20.0, 20.0), 0.0, *((f"COAX_LQR_I_{a}", f"integral of the {a.lower()} position error", "m s")
+                                   for a in "XYZ"))
+    q_rotor: tuple[float, float] = _weights(
+        (1e-4, 1e-4), 0.0, *((f"COAX_LQR_W_{i}", f"rotor {i} speed state", "rad/s") for i in (1, 2)))
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
+    """The controller's design; the weights and the two switches are parameters (COAX_*), a
+    change of which redesigns it (``autopilot.app.compose``)."""
     rate_hz: float = 250.0  # controller rate = sensor rate, Hz
     weights: LqrWeights = field(default_factory=LqrWeights)
     delay_samples: int = 0  # command latency of the loop, in controller samples (0 or 1)
-    integral: bool = True  # integral action on position (LQI)
-    feedforward: bool = True  # accelerating-equilibrium + jerk + snap feedforward
+    integral: bool = param("COAX_INT_EN", True, 0, 1, "", "integral action on position (LQI): on (1) or off (0)",
+                           group=PARAM_GROUP)
+    feedforward: bool = param("COAX_FF_EN", True, 0, 1, "",
+                              "accelerating-equilibrium + jerk + snap feedforward: on (1) or off (0)",
+                              group=PARAM_GROUP)
     integral_limit_m_s: float = 2.0  # anti-windup clamp on each integrator state, m s
     rotor_lag: bool = True  # design for (and model) the first-order rotor lag
 

@@ -18,7 +18,8 @@ from coax_model.kinematics import rot_x, rot_y, rotation_zyx
 from coax_model.samples import ImuSample
 
 from autopilot.flight.estimator.config import EkfConfig
-from autopilot.flight.estimator.kernels import N_ERROR, N_NOMINAL
+from autopilot.flight.estimator.kernels import (ERR_ACCEL_BIAS, ERR_BARO_OFFSET, ERR_GYRO_BIAS, ERR_POS, ERR_THETA,
+                                                ERR_VEL, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT)
 
 
 def attitude_from_vectors(f_frd: np.ndarray, m_frd: np.ndarray, declination: float) -> np.ndarray:
@@ -49,8 +50,8 @@ class Alignment:
     """Initial nominal state, error covariance and baro reference at time t."""
     t: float  # s, time of the last IMU sample averaged
     dt: float  # mean IMU interval, s
-    x: np.ndarray  # (17,) nominal state (kernels layout)
-    P: np.ndarray  # (16, 16) error covariance
+    x: np.ndarray  # (N_NOMINAL,) nominal state (kernels layout)
+    P: np.ndarray  # (N_ERROR, N_ERROR) error covariance
     baro_ref_m: float  # pressure altitude (m AMSL) that reads as height -x[2]
 
 
@@ -110,9 +111,9 @@ class Aligner:
             pos[0:2], std_h = self._gps
         pos_var = np.array([std_h, std_h, cfg.align_height_std_m]) ** 2
         x = np.zeros(N_NOMINAL)
-        x[0:3] = pos
-        x[6:10] = quat_from_R(R)
-        x[10:13] = self._gyro / self._n_imu  # at rest the mean gyro is its bias (earth rate ignored)
+        x[POS] = pos
+        x[QUAT] = quat_from_R(R)
+        x[GYRO_BIAS] = self._gyro / self._n_imu  # at rest the mean gyro is its bias (earth rate ignored)
 
         # Errors of the averaged inputs: accel mean = truth + bias + noise, mag mean = truth + noise.
         J_f = _rotation_jacobian(lambda v: attitude_from_vectors(v, m, decl), f, 1e-4)
@@ -121,15 +122,16 @@ class Aligner:
         var_f = var_ba + cfg.accel_noise ** 2 / span
         var_m = cfg.mag_std_gauss ** 2 / self._n_mag
         P = np.zeros((N_ERROR, N_ERROR))
-        P[0:3, 0:3] = np.diag(pos_var)
-        P[3:6, 3:6] = np.eye(3) * cfg.init_vel_std_mps ** 2
-        P[6:9, 6:9] = var_f * J_f @ J_f.T + var_m * J_m @ J_m.T  # dtheta = -(J_f e_f + J_m e_m)
-        P[6:9, 12:15] = -var_ba * J_f
-        P[12:15, 6:9] = P[6:9, 12:15].T
-        P[9:12, 9:12] = np.eye(3) * cfg.gyro_noise ** 2 / span
-        P[12:15, 12:15] = np.eye(3) * var_ba
+        P[ERR_POS, ERR_POS] = np.diag(pos_var)
+        P[ERR_VEL, ERR_VEL] = np.eye(3) * cfg.init_vel_std_mps ** 2
+        P[ERR_THETA, ERR_THETA] = var_f * J_f @ J_f.T + var_m * J_m @ J_m.T  # dtheta = -(J_f e_f + J_m e_m)
+        P[ERR_THETA, ERR_ACCEL_BIAS] = -var_ba * J_f
+        P[ERR_ACCEL_BIAS, ERR_THETA] = P[ERR_THETA, ERR_ACCEL_BIAS].T
+        P[ERR_GYRO_BIAS, ERR_GYRO_BIAS] = np.eye(3) * cfg.gyro_noise ** 2 / span
+        P[ERR_ACCEL_BIAS, ERR_ACCEL_BIAS] = np.eye(3) * var_ba
         # The baro reference makes the baro read align_height_m, so its offset (baro height minus
         # true height) is minus the height error plus the error of the averaged baro.
-        P[15, 15] = pos_var[2] + cfg.baro_std_m ** 2 / self._n_baro
-        P[2, 15] = P[15, 2] = pos_var[2]
+        down, baro = ERR_POS.start + 2, ERR_BARO_OFFSET
+        P[baro, baro] = pos_var[2] + cfg.baro_std_m ** 2 / self._n_baro
+        P[down, baro] = P[baro, down] = pos_var[2]
         return Alignment(self.t, span / (self._n_imu - 1), x, P, self._baro / self._n_baro + pos[2])

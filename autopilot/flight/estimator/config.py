@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2, norm
 
+from autopilot.flight.estimator.kernels import ERR_ACCEL_BIAS, ERR_GYRO_BIAS, ERR_THETA, ERR_VEL, N_ERROR
+
 
 @dataclass(frozen=True)
 class EkfConfig:
@@ -72,13 +74,17 @@ class EkfConfig:
         return max(self.gps_delay_s, self.baro_delay_s, self.mag_delay_s)
 
     def process_noise_psd(self) -> np.ndarray:
-        """(16,) diagonal power spectral density of the error-state process noise (units^2/s).
+        """(N_ERROR,) diagonal power spectral density of the error-state process noise (units^2/s).
 
-        The baro offset (last) is constant: nothing absolute observes height, so a drift could
-        not be tracked.
+        Position is driven only through velocity, and the baro offset is constant: nothing
+        absolute observes height, so a drift could not be tracked.
         """
-        return np.repeat([0.0, self.accel_noise, self.gyro_noise, self.gyro_bias_rw, self.accel_bias_rw, 0.0],
-                         [3, 3, 3, 3, 3, 1]) ** 2
+        density = np.zeros(N_ERROR)
+        density[ERR_VEL] = self.accel_noise
+        density[ERR_THETA] = self.gyro_noise
+        density[ERR_GYRO_BIAS] = self.gyro_bias_rw
+        density[ERR_ACCEL_BIAS] = self.accel_bias_rw
+        return density ** 2
 
 
 def chi2_threshold(gate_sigma: float, dof: int) -> float:

@@ -26,7 +26,8 @@ from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, Serv
 from autopilot.flight.estimator import kernels
 from autopilot.flight.estimator.alignment import Aligner, Alignment
 from autopilot.flight.estimator.config import EkfConfig, chi2_threshold
-from autopilot.flight.estimator.kernels import N_ERROR, N_NOMINAL
+from autopilot.flight.estimator.kernels import (ACCEL_BIAS, BARO_OFFSET, ERR_BARO_OFFSET, ERR_POS, ERR_THETA, ERR_VEL,
+                                                GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT, VEL)
 from autopilot.flight.estimator.status import EkfHealth, Estimate, Innovation, SensorHealth, SensorStatus
 
 _MAX_IMU_RATE_HZ = 2000.0  # sizes the IMU ring buffer
@@ -89,7 +90,7 @@ def _inverse(S: np.ndarray) -> np.ndarray:
 
 
 def _selector(rows: int, first_column: int) -> np.ndarray:
-    """(rows, 16) measurement matrix picking error-state entries first_column.. first_column+rows."""
+    """(rows, N_ERROR) measurement matrix picking error-state entries first_column.. first_column+rows."""
     H = np.zeros((rows, N_ERROR))
     H[:, first_column:first_column + rows] = np.eye(rows)
     return H
@@ -129,12 +130,12 @@ class Ekf:
                            "gps_vel": chi2_threshold(config.gps_vel_gate, 3),
                            "baro": chi2_threshold(config.baro_gate, 1),
                            "mag": chi2_threshold(config.mag_gate, 1)}
-        self._H_pos, self._H_vel = _selector(2, 0), _selector(3, 3)
+        self._H_pos, self._H_vel = _selector(2, ERR_POS.start), _selector(3, ERR_VEL.start)
         self._H_baro = np.zeros((1, N_ERROR))
-        self._H_baro[0, 2], self._H_baro[0, 15] = -1.0, 1.0  # baro reads -z + offset
+        self._H_baro[0, ERR_POS.start + 2], self._H_baro[0, ERR_BARO_OFFSET] = -1.0, 1.0  # baro reads -z + offset
         self._H_mag = np.zeros((1, N_ERROR))
         tan_i, decl = math.tan(config.mag_inclination_rad), config.mag_declination_rad
-        self._H_mag[0, 6:9] = tan_i * math.cos(decl), tan_i * math.sin(decl), -1.0
+        self._H_mag[0, ERR_THETA] = tan_i * math.cos(decl), tan_i * math.sin(decl), -1.0
         self._R_vel = np.eye(3) * config.gps_vel_std_mps ** 2
         self._R_baro = np.array([[config.baro_std_m ** 2]])
         self._zero_dx = np.zeros((N_ERROR, 1))  # filterpy's x: the error state, zero between updates
@@ -222,7 +223,7 @@ class Ekf:
         return EkfHealth(self.aligned, *(self._records[k].status(t_now) for k in ("gps", "baro", "mag")))
 
     def output_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(x, gyro): the nominal state (17,) at the newest IMU time (layout in ``kernels``) and
+        """(x, gyro): the nominal state (N_NOMINAL,) at the newest IMU time (layout in ``kernels``) and
         that sample's gyro reading (FRD, rad/s); views, read only. The cheap per-step read
         (``estimate`` builds the full record)."""
         return self._x_out, self._gyro
@@ -231,9 +232,10 @@ class Ekf:
     def estimate(self) -> Estimate:
         x = self._x_out.copy()
         cov = np.diag(self._kf.P).copy() if self.aligned else np.full(N_ERROR, np.nan)
-        return Estimate(t=self._t, pos_ned=x[0:3], vel_ned=x[3:6], quat_ned_frd=x[6:10],
-                        gyro_bias_frd=x[10:13], accel_bias_frd=x[13:16], omega_frd=self._gyro - x[10:13],
-                        baro_offset_m=float(x[16]), cov_diag=cov, innovations=dict(self._innovations),
+        return Estimate(t=self._t, pos_ned=x[POS], vel_ned=x[VEL], quat_ned_frd=x[QUAT],
+                        gyro_bias_frd=x[GYRO_BIAS], accel_bias_frd=x[ACCEL_BIAS],
+                        omega_frd=self._gyro - x[GYRO_BIAS], baro_offset_m=float(x[BARO_OFFSET]),
+                        cov_diag=cov, innovations=dict(self._innovations),
                         health=self.health)
 
     def nees(self, true_pos_ned: np.ndarray, true_vel_ned: np.ndarray, true_quat: np.ndarray) -> float:
@@ -243,9 +245,11 @@ class Ekf:
         (at the fusion horizon, which lags by EkfConfig.horizon_s).
         """
         x = self._x_out
-        q_err = Rotation.from_quat(true_quat, scalar_first=True) * Rotation.from_quat(x[6:10], scalar_first=True).inv()
-        err = np.concatenate([true_pos_ned - x[0:3], true_vel_ned - x[3:6], q_err.as_rotvec()])
-        return float(err @ np.linalg.solve(self._kf.P[:9, :9], err))
+        q_err = Rotation.from_quat(true_quat, scalar_first=True) * Rotation.from_quat(x[QUAT], scalar_first=True).inv()
+        err = np.concatenate([true_pos_ned - x[POS], true_vel_ned - x[VEL], q_err.as_rotvec()])
+        P = self._kf.P
+        block = np.r_[ERR_POS, ERR_VEL, ERR_THETA]
+        return float(err @ np.linalg.solve(P[np.ix_(block, block)], err))
 
     # ------------------------------------------------------------------ internals
 
@@ -293,12 +297,12 @@ class Ekf:
         return ratio <= 1.0
 
     def _fuse_gps_now(self, t_valid: float, pos_ne: np.ndarray, vel: np.ndarray, R_pos: np.ndarray) -> None:
-        ok_pos = self._update("gps_pos", t_valid, pos_ne - self._x[0:2], self._H_pos, R_pos)
-        ok_vel = self._update("gps_vel", t_valid, vel - self._x[3:6], self._H_vel, self._R_vel)
+        ok_pos = self._update("gps_pos", t_valid, pos_ne - self._x[POS][:2], self._H_pos, R_pos)
+        ok_vel = self._update("gps_vel", t_valid, vel - self._x[VEL], self._H_vel, self._R_vel)
         self._records["gps"].count(ok_pos and ok_vel)
 
     def _fuse_baro_now(self, t_valid: float, height: float) -> None:
-        y = np.array([height - (self._x[16] - self._x[2])])
+        y = np.array([height - (self._x[BARO_OFFSET] - self._x[POS][2])])
         self._records["baro"].count(self._update("baro", t_valid, y, self._H_baro, self._R_baro))
 
     def _fuse_mag_now(self, t_valid: float, field_frd: np.ndarray) -> None:
@@ -309,7 +313,7 @@ class Ekf:
         into the measured heading. H uses the configured field direction, not the noisy sample,
         whose noise would otherwise rotate H against the near-singular tilt/accel-bias covariance.
         """
-        m = kernels.rotation(self._x[6:10]) @ field_frd
+        m = kernels.rotation(self._x[QUAT]) @ field_frd
         y = np.array([wrap_pi(math.atan2(m[1], m[0]) - self.config.mag_declination_rad)])
         R = np.array([[self.config.mag_std_gauss ** 2 / (m[0] ** 2 + m[1] ** 2)]])
         self._records["mag"].count(self._update("mag", t_valid, y, self._H_mag, R))

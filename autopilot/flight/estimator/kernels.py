@@ -1,10 +1,9 @@
 """Numba kernels of the EKF hot path: nominal-state propagation, covariance prediction, injection.
 
-Nominal state x (17,), NED local frame / FRD body:
-    0:3 position (m), 3:6 velocity (m/s), 6:10 attitude quaternion [w, x, y, z] (FRD -> NED),
-    10:13 gyro bias (rad/s, FRD), 13:16 accel bias (m/s^2, FRD), 16 baro offset (m).
-Error state (16,): true = nominal (+) error:
-    0:3 dp, 3:6 dv, 6:9 dtheta (NED, R_true = Exp(dtheta) R_est), 9:12 dbg, 12:15 dba, 15 dbaro.
+The state layout is defined here, once (every other module indexes the state through these
+names): the nominal state x (N_NOMINAL,) in the NED local frame / FRD body, and the error state
+dx (N_ERROR,) with true = nominal (+) error, attitude error dtheta in NED (R_true = Exp(dtheta)
+R_est). Slices for blocks, ints for scalars: numba freezes both as constants.
 
 The quaternion -> rotation map is coax_model.frames.R_from_unit_quat (compiled there). Compiled
 with the project's ``jit`` (``COAX_NO_JIT=1`` runs them as plain Python).
@@ -14,10 +13,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from coax_model.jit import jit
-from coax_model.frames import R_from_unit_quat
 
+from coax_model.frames import R_from_unit_quat
+from coax_model.jit import jit
+
+# Nominal state x
+POS = slice(0, 3)  # position, m (NED, about home)
+VEL = slice(3, 6)  # velocity, m/s (NED)
+QUAT = slice(6, 10)  # attitude quaternion [w, x, y, z], FRD -> NED
+GYRO_BIAS = slice(10, 13)  # rad/s (FRD)
+ACCEL_BIAS = slice(13, 16)  # m/s^2 (FRD)
+BARO_OFFSET = 16  # baro height minus true height, m
 N_NOMINAL = 17
+# Error state dx
+ERR_POS = slice(0, 3)  # dp, m
+ERR_VEL = slice(3, 6)  # dv, m/s
+ERR_THETA = slice(6, 9)  # dtheta, rad (NED axes)
+ERR_GYRO_BIAS = slice(9, 12)  # rad/s
+ERR_ACCEL_BIAS = slice(12, 15)  # m/s^2
+ERR_BARO_OFFSET = 15  # m
 N_ERROR = 16
 
 
@@ -54,16 +68,17 @@ def propagate(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: 
     Returns (R, f_ned): the attitude and the bias-corrected specific force in NED (m/s^2) at the
     start of the step, which the covariance prediction linearises about.
     """
-    R = rotation(x[6:10])
+    R = rotation(x[QUAT])
+    p, v, bg, ba = x[POS], x[VEL], x[GYRO_BIAS], x[ACCEL_BIAS]
     f = np.empty(3)
     for i in range(3):
-        f[i] = (R[i, 0] * (accel[0] - x[13]) + R[i, 1] * (accel[1] - x[14])
-                + R[i, 2] * (accel[2] - x[15]))
+        f[i] = (R[i, 0] * (accel[0] - ba[0]) + R[i, 1] * (accel[1] - ba[1])
+                + R[i, 2] * (accel[2] - ba[2]))
     for i in range(3):
         a = f[i] + (g if i == 2 else 0.0)
-        x[i] += x[3 + i] * dt + 0.5 * a * dt * dt
-        x[3 + i] += a * dt
-    _rotate_quat(x[6:10], (gyro[0] - x[10]) * dt, (gyro[1] - x[11]) * dt, (gyro[2] - x[12]) * dt, False)
+        p[i] += v[i] * dt + 0.5 * a * dt * dt
+        v[i] += a * dt
+    _rotate_quat(x[QUAT], (gyro[0] - bg[0]) * dt, (gyro[1] - bg[1]) * dt, (gyro[2] - bg[2]) * dt, False)
     return R, f
 
 
@@ -74,37 +89,38 @@ def predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, d
 
     A is sparse (dp/dv = I, dv/dtheta = -[f_ned x], dv/dba = -R, dtheta/dbg = -R), so F P F^T is
     applied as in-place row then column operations, ordered so each reads rows/columns not yet
-    changed. Q = diag(psd) dt (psd: (16,) from EkfConfig.process_noise_psd).
+    changed. Q = diag(psd) dt (psd: (N_ERROR,) from EkfConfig.process_noise_psd).
     """
     R, f = propagate(x, gyro, accel, dt, g)
     S = np.array([[0.0, -f[2], f[1]], [f[2], 0.0, -f[0]], [-f[1], f[0], 0.0]])
+    ip, iv, ith, ibg, iba = ERR_POS.start, ERR_VEL.start, ERR_THETA.start, ERR_GYRO_BIAS.start, ERR_ACCEL_BIAS.start
     n = P.shape[0]
     for j in range(n):  # rows: P <- F P
         for i in range(3):
-            P[i, j] += dt * P[3 + i, j]
+            P[ip + i, j] += dt * P[iv + i, j]
         for i in range(3):
             acc = 0.0
             for k in range(3):
-                acc += S[i, k] * P[6 + k, j] + R[i, k] * P[12 + k, j]
-            P[3 + i, j] -= dt * acc
+                acc += S[i, k] * P[ith + k, j] + R[i, k] * P[iba + k, j]
+            P[iv + i, j] -= dt * acc
         for i in range(3):
             acc = 0.0
             for k in range(3):
-                acc += R[i, k] * P[9 + k, j]
-            P[6 + i, j] -= dt * acc
+                acc += R[i, k] * P[ibg + k, j]
+            P[ith + i, j] -= dt * acc
     for j in range(n):  # columns: P <- P F^T
         for i in range(3):
-            P[j, i] += dt * P[j, 3 + i]
+            P[j, ip + i] += dt * P[j, iv + i]
         for i in range(3):
             acc = 0.0
             for k in range(3):
-                acc += S[i, k] * P[j, 6 + k] + R[i, k] * P[j, 12 + k]
-            P[j, 3 + i] -= dt * acc
+                acc += S[i, k] * P[j, ith + k] + R[i, k] * P[j, iba + k]
+            P[j, iv + i] -= dt * acc
         for i in range(3):
             acc = 0.0
             for k in range(3):
-                acc += R[i, k] * P[j, 9 + k]
-            P[j, 6 + i] -= dt * acc
+                acc += R[i, k] * P[j, ibg + k]
+            P[j, ith + i] -= dt * acc
     for i in range(n):
         P[i, i] += psd[i] * dt
         for j in range(i + 1, n):
@@ -126,9 +142,13 @@ def reintegrate(x_out: np.ndarray, x_src: np.ndarray, gyro: np.ndarray, accel: n
 
 @jit
 def inject(x: np.ndarray, dx: np.ndarray) -> None:
-    """Apply an error-state correction dx (16,) to the nominal state x (17,) in place."""
-    for i in range(6):
-        x[i] += dx[i]
-    _rotate_quat(x[6:10], dx[6], dx[7], dx[8], True)
-    for i in range(7):
-        x[10 + i] += dx[9 + i]
+    """Apply an error-state correction dx (N_ERROR,) to the nominal state x (N_NOMINAL,) in place."""
+    p, v, bg, ba = x[POS], x[VEL], x[GYRO_BIAS], x[ACCEL_BIAS]
+    dp, dv, dth, dbg, dba = dx[ERR_POS], dx[ERR_VEL], dx[ERR_THETA], dx[ERR_GYRO_BIAS], dx[ERR_ACCEL_BIAS]
+    for i in range(3):
+        p[i] += dp[i]
+        v[i] += dv[i]
+        bg[i] += dbg[i]
+        ba[i] += dba[i]
+    x[BARO_OFFSET] += dx[ERR_BARO_OFFSET]
+    _rotate_quat(x[QUAT], dth[0], dth[1], dth[2], True)

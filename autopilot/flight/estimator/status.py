@@ -57,8 +57,8 @@ class Estimate:
     """State estimate at time t (the newest IMU sample). NaN until the filter is aligned.
 
     cov_diag is the error-state covariance diagonal at the fusion horizon (t - EkfConfig.horizon_s),
-    layout: dp (m^2) 0:3, dv ((m/s)^2) 3:6, dtheta (rad^2, NED axes) 6:9, gyro bias ((rad/s)^2) 9:12,
-    accel bias ((m/s^2)^2) 12:15, baro offset (m^2) 15.
+    indexed by the error-state names of ``kernels`` (ERR_POS m^2, ERR_VEL (m/s)^2, ERR_THETA rad^2
+    in NED axes, ERR_GYRO_BIAS (rad/s)^2, ERR_ACCEL_BIAS (m/s^2)^2, ERR_BARO_OFFSET m^2).
     """
     t: float  # s
     pos_ned: np.ndarray  # (3,) m, about home
@@ -68,6 +68,6 @@ class Estimate:
     accel_bias_frd: np.ndarray  # (3,) m/s^2
     omega_frd: np.ndarray  # (3,) bias-corrected latest gyro sample, rad/s
     baro_offset_m: float  # baro height minus true height (the alignment reference's error), m
-    cov_diag: np.ndarray  # (16,)
+    cov_diag: np.ndarray  # (N_ERROR,)
     innovations: dict[str, Innovation]  # keys "gps_pos", "gps_vel", "baro", "mag" once tested
     health: EkfHealth

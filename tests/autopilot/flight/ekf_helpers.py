@@ -15,6 +15,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 
 from autopilot.flight.estimator import Ekf, EkfConfig
+from coax_model.environment import earth_field_ned_gauss, isa_altitude_m, isa_pressure_pa
 from coax_model.frames import (Home, R_from_quat, euler_zyx_from_R, geodetic_to_ned, ned_to_geodetic, quat_from_R,
                                wrap_pi)
 from coax_model.kinematics import rotation_zyx
@@ -25,8 +26,7 @@ HOME = Home()
 # Earth field near PX4's home (gauss, NED): declination 3 deg, inclination 63 deg, 0.48 gauss.
 DECLINATION = math.radians(3.0)
 _INCL = math.radians(63.0)
-MAG_NED = 0.48 * np.array([math.cos(_INCL) * math.cos(DECLINATION), math.cos(_INCL) * math.sin(DECLINATION),
-                           math.sin(_INCL)])
+MAG_NED = earth_field_ned_gauss(3.0, 63.0, 0.48)
 MAG_RATE = 125.0  # Hz (every 2nd IMU sample)
 # The filter tuned to these sensors; the synthetic vehicle aligns at exactly 0 m height.
 CONFIG = EkfConfig(mag_declination_rad=DECLINATION, mag_inclination_rad=_INCL,
@@ -152,15 +152,6 @@ PAPER = SensorNoise()
 PX4_GAZEBO = replace(PAPER, gps_gm=1.0, gps_gm_tau=5.0)
 
 
-def isa_pressure(alt_m: np.ndarray) -> np.ndarray:
-    """ISA static pressure (Pa) at altitude (m)."""
-    return 101325.0 * (1.0 - 0.0065 * alt_m / 288.15) ** 5.25588
-
-
-def isa_altitude(p_pa: np.ndarray) -> np.ndarray:
-    return 288.15 / 0.0065 * (1.0 - (p_pa / 101325.0) ** (1.0 / 5.25588))
-
-
 @dataclass(frozen=True)
 class SensorRun:
     """Samples per IMU step (each step: IMU first, then baro/mag/GPS delivered at that time)."""
@@ -186,8 +177,8 @@ def simulate_sensors(truth: Truth, noise: SensorNoise = PAPER, seed: int = 0) ->
     d_baro, d_mag, d_gps = noise.decimation
 
     alt = HOME.alt_m - truth.pos[d_baro - 1::d_baro, 2]
-    p = isa_pressure(alt) + noise.baro_pa * rng.standard_normal(len(alt))
-    baro_alt = isa_altitude(p)
+    p = isa_pressure_pa(alt) + noise.baro_pa * rng.standard_normal(len(alt))
+    baro_alt = isa_altitude_m(p)
     for k, pa, ha, a in zip(range(d_baro - 1, n, d_baro), p, baro_alt, alt):
         steps[k].append(BaroSample(truth.t[k], float(pa), 15.0 - 0.0065 * float(a), float(ha)))
 

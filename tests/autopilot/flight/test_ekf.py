@@ -16,6 +16,9 @@ import pytest
 from scipy.stats import chi2
 
 from autopilot.flight.estimator import Ekf, SensorHealth, kernels
+from autopilot.flight.estimator.kernels import (ACCEL_BIAS, BARO_OFFSET, ERR_ACCEL_BIAS, ERR_BARO_OFFSET, ERR_GYRO_BIAS,
+                                                ERR_POS, ERR_THETA, ERR_VEL, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT,
+                                                VEL)
 from coax_model.frames import R_from_quat
 from coax_model.samples import BaroSample, GpsSample
 
@@ -55,6 +58,16 @@ def paper_runs(flight) -> list[tuple[object, RunResult]]:
 # ---------------------------------------------------------------- kernels
 
 
+def test_state_layout_tiles_the_nominal_and_error_states():
+    """The named blocks cover each state once, in order; the error state is the nominal one with
+    the quaternion (4) replaced by a rotation vector (3)."""
+    def indices(*blocks):
+        return [i for b in blocks for i in (range(b.start, b.stop) if isinstance(b, slice) else [b])]
+    assert indices(POS, VEL, QUAT, GYRO_BIAS, ACCEL_BIAS, BARO_OFFSET) == list(range(N_NOMINAL))
+    assert indices(ERR_POS, ERR_VEL, ERR_THETA, ERR_GYRO_BIAS, ERR_ACCEL_BIAS, ERR_BARO_OFFSET) == list(range(N_ERROR))
+    assert (len(indices(QUAT)), len(indices(ERR_THETA))) == (4, 3)
+
+
 def test_kernel_rotation_matches_frames():
     rng = np.random.default_rng(0)
     for q in rng.standard_normal((20, 4)):
@@ -64,20 +77,20 @@ def test_kernel_rotation_matches_frames():
 
 def test_covariance_prediction_equals_dense_F_P_Ft_plus_Q():
     rng = np.random.default_rng(1)
-    x = np.zeros(kernels.N_NOMINAL)
-    x[6:10] = rng.standard_normal(4) / 2
-    x[6:10] /= np.linalg.norm(x[6:10])
-    x[13:16] = [0.1, -0.2, 0.05]
-    A = rng.standard_normal((16, 16))
+    x = np.zeros(N_NOMINAL)
+    x[QUAT] = rng.standard_normal(4) / 2
+    x[QUAT] /= np.linalg.norm(x[QUAT])
+    x[ACCEL_BIAS] = [0.1, -0.2, 0.05]
+    A = rng.standard_normal((N_ERROR, N_ERROR))
     P = A @ A.T
     gyro, accel, dt, psd = np.array([0.1, -0.3, 0.2]), np.array([0.5, 1.0, -9.0]), 0.004, CONFIG.process_noise_psd()
-    R = R_from_quat(x[6:10])
-    f = R @ (accel - x[13:16])
-    F = np.eye(16)
-    F[0:3, 3:6] = np.eye(3) * dt
-    F[3:6, 6:9] = -np.array([[0, -f[2], f[1]], [f[2], 0, -f[0]], [-f[1], f[0], 0]]) * dt
-    F[3:6, 12:15] = -R * dt
-    F[6:9, 9:12] = -R * dt
+    R = R_from_quat(x[QUAT])
+    f = R @ (accel - x[ACCEL_BIAS])
+    F = np.eye(N_ERROR)
+    F[ERR_POS, ERR_VEL] = np.eye(3) * dt
+    F[ERR_VEL, ERR_THETA] = -np.array([[0, -f[2], f[1]], [f[2], 0, -f[0]], [-f[1], f[0], 0]]) * dt
+    F[ERR_VEL, ERR_ACCEL_BIAS] = -R * dt
+    F[ERR_THETA, ERR_GYRO_BIAS] = -R * dt
     expected = F @ P @ F.T + np.diag(psd) * dt
     kernels.predict(x, P, gyro, accel, dt, CONFIG.gravity_mps2, psd)
     np.testing.assert_allclose(P, expected, rtol=1e-12, atol=1e-12)
@@ -112,7 +125,7 @@ def test_alignment_reports_the_tilt_an_accel_bias_causes():
     for sensor_model, config in ((UNCALIBRATED, UNCALIBRATED_CONFIG), (SENSORS, CONFIG)):
         sensors = simulate_sensors(truth, sensor_model, seed=3)
         result = run_ekf(truth, sensors, config, every=1)
-        sigma_tilt = np.sqrt(result.ekf.estimate.cov_diag[6:8])
+        sigma_tilt = np.sqrt(result.ekf.estimate.cov_diag[ERR_THETA][:2])
         np.testing.assert_allclose(sigma_tilt, config.accel_bias_init_std / 9.80665, rtol=0.05)
         assert result.nees[0] < chi2.ppf(0.99, 9)
         if sensor_model is UNCALIBRATED:  # a bias well above the noise: the tilt error is bias / g
@@ -201,15 +214,15 @@ def test_at_rest_60s_no_divergence_and_biases_converge():
 
     def probe(t, ekf):
         if ekf.aligned and not sigma0:
-            sigma0["att"] = np.sqrt(ekf.estimate.cov_diag[6:9])
+            sigma0["att"] = np.sqrt(ekf.estimate.cov_diag[ERR_THETA])
 
     r = run_ekf(truth, sensors, UNCALIBRATED_CONFIG, probe=probe)
     est = r.ekf.estimate
     assert r.rms(r.pos_err, 10.0) < 0.15 and np.abs(r.pos_err[r.t >= 10.0]).max() < 0.3
     assert r.rms(r.vel_err, 10.0) < 0.06 and np.abs(r.vel_err[r.t >= 10.0]).max() < 0.15
     sigma = np.sqrt(est.cov_diag)
-    assert (sigma[0:3] < 0.1).all() and (sigma[3:6] < 0.05).all()
-    assert (sigma[6:9] <= 1.05 * sigma0["att"]).all()
+    assert (sigma[ERR_POS] < 0.1).all() and (sigma[ERR_VEL] < 0.05).all()
+    assert (sigma[ERR_THETA] <= 1.05 * sigma0["att"]).all()
     assert r.nees.mean() < 2 * 9  # not overconfident (one run: samples too correlated for a chi2 band)
     # gyro bias: from 8.7e-3 rad/s turn-on to within 5e-4; vertical accel bias: observed by the baro
     assert abs(sensors.gyro_bias[0]).max() > 5e-3
@@ -286,16 +299,16 @@ def test_paper_state_kernel_matches_frames():
     from coax_model.kinematics import euler_rate_matrix
     rng = np.random.default_rng(3)
     for _ in range(50):
-        x = rng.normal(size=17)
-        x[6:10] *= rng.uniform(0.5, 2.0)  # not normalised: the kernel normalises
+        x = rng.normal(size=N_NOMINAL)
+        x[QUAT] *= rng.uniform(0.5, 2.0)  # not normalised: the kernel normalises
         gyro, hinges = rng.normal(size=3), rng.normal(size=(2, 2))
         q, qd = np.empty(8), np.empty(8)
         paper_state_into(x, gyro, hinges, q, qd)
-        R_wb = frames.R_wb_from_R_ned_frd(frames.R_from_quat(x[6:10]))
-        np.testing.assert_allclose(q[:3], frames.ned_to_enu(x[0:3]), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(qd[:3], frames.ned_to_enu(x[3:6]), rtol=0, atol=1e-15)
+        R_wb = frames.R_wb_from_R_ned_frd(frames.R_from_quat(x[QUAT]))
+        np.testing.assert_allclose(q[:3], frames.ned_to_enu(x[POS]), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(qd[:3], frames.ned_to_enu(x[VEL]), rtol=0, atol=1e-15)
         np.testing.assert_allclose(q[3:6], frames.euler_zyx_from_R(R_wb), rtol=0, atol=1e-12)
-        omega_flu = frames.frd_to_flu(gyro - x[10:13])
+        omega_flu = frames.frd_to_flu(gyro - x[GYRO_BIAS])
         np.testing.assert_allclose(qd[3:6], np.linalg.solve(euler_rate_matrix(q[3], q[4]), omega_flu),
                                    rtol=1e-10, atol=1e-12)
         np.testing.assert_array_equal(q[6:], hinges[:, 0])

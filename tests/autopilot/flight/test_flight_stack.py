@@ -17,7 +17,7 @@ def test_follow_joins_a_path_that_starts_elsewhere_without_a_step():
     t_up = 1.0 + 10.0
     stack.follow(t_up, Hover([0.0, 0.0, AF.rest_height + 2.0]))
     ts = np.arange(0.0, 30.0, 0.004)
-    pos = np.array([stack.navigator.reference(t).pos for t in ts])
+    pos = np.array([stack.plan.reference(t).pos for t in ts])
     assert np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1)) < 0.004 * 0.5 + 1e-9  # <= 0.5 m/s, no jump
     np.testing.assert_allclose(pos[-1], [0.0, 0.0, AF.rest_height + 2.0], atol=1e-12)
 
@@ -33,7 +33,7 @@ def test_arming_needs_the_vehicle_on_the_ground():
 
 def test_a_stop_mid_leg_and_a_new_leg_keep_the_reference_smooth():
     stack = FlightStack(AF)
-    nav = stack.navigator
+    nav = stack.plan
     nav.hold(0.0, np.array([0.0, 0.0, 2.0]), 0.0)
     nav.go(0.0, np.array([4.0, 0.0, 2.0]), 1.0, 0.5, 0.5)
     t_rest, pos, _ = nav.stop(3.0)  # mid-leg, moving

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pyulog import ULog
 
+from autopilot.flight.estimator.kernels import BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT
 from autopilot.flight.estimator.status import EkfHealth, Estimate, Innovation, SensorHealth, SensorStatus
 from autopilot.logger.flight_ulog import PHASES, TOPICS, FlightUlog, read_flight, write_flight
 from autopilot.commander.modes import Mode
@@ -151,7 +152,7 @@ def _estimate(t: float, k: int) -> Estimate:
     return Estimate(t=t, pos_ned=np.array([1.0, 2.0, -3.0]) + k, vel_ned=np.array([0.1, 0.2, -0.3]),
                     quat_ned_frd=np.array([1.0, 0.0, 0.0, 0.0]), gyro_bias_frd=np.full(3, 1e-3),
                     accel_bias_frd=np.full(3, -2e-2), omega_frd=np.zeros(3), baro_offset_m=0.5 * k,
-                    cov_diag=np.linspace(1e-4, 1.0, 16) * (k + 1), innovations=innovations,
+                    cov_diag=np.linspace(1e-4, 1.0, N_ERROR) * (k + 1), innovations=innovations,
                     health=EkfHealth(True, status, status, status))
 
 
@@ -174,8 +175,12 @@ def test_live_recorder_estimator_mag_encoders_params_text(tmp_path):
     topics = {d.name: d.data for d in ulog.data_list}
     assert "coax_state_groundtruth" not in topics and "coax_actuator_applied" not in topics  # not known live
     st = topics["estimator_states"]
-    np.testing.assert_array_equal(cols(st, "covariances", 16)[3], f32(np.linspace(1e-4, 1.0, 16) * 4))
-    np.testing.assert_array_equal(cols(st, "states", 17)[2, [0, 16]], f32([3.0, 1.0]))
+    np.testing.assert_array_equal(cols(st, "covariances", N_ERROR)[3], f32(np.linspace(1e-4, 1.0, N_ERROR) * 4))
+    states = cols(st, "states", N_NOMINAL)  # the kernels' layout
+    np.testing.assert_array_equal(states[2, POS], f32([3.0, 4.0, -1.0]))
+    np.testing.assert_array_equal(states[2, QUAT], [1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(states[2, GYRO_BIAS], f32([1e-3] * 3))
+    assert states[2, BARO_OFFSET] == 1.0 and (st["n_states"] == N_NOMINAL).all()
     inn, var, ratio = (topics[n] for n in ("estimator_innovations", "estimator_innovation_variances",
                                            "estimator_innovation_test_ratios"))
     np.testing.assert_array_equal(cols(inn, "gps_hpos", 2)[2], f32([0.2, -0.4]))

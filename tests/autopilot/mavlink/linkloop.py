@@ -1,6 +1,7 @@
 """In-process vehicle + MAVLink module + a GCS peer: messages cross as packed bytes (the GCS's
 pymavlink packs, the vehicle's parser parses and back), the plant is SimulatorCore on the true
-state. Sim time only."""
+state (no sensors; its battery samples go to the module as over the simulator link). Sim time
+only."""
 from __future__ import annotations
 
 import numpy as np
@@ -42,7 +43,8 @@ class LinkLoop:
 
     def step(self) -> None:
         core, t = self.core, self.core.t
-        core.sensor_step(want_truth=False)
+        for s in wire.quantize_samples(core.sensor_step(want_truth=False)[0]):  # the battery's, as over the link
+            self.module.observe(s)
         self.vehicle.stack.set_truth(core.plant.q.copy(), core.plant.qd.copy())
         cmd = self.vehicle.step(t)
         self.module.update(t, cmd)

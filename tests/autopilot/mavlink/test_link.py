@@ -92,10 +92,6 @@ def test_arm_takeoff_land_through_commands(loop):
     assert loop.run(20.0, until=lambda lp: lp.vehicle.mode is Mode.HOLD and lp.t > t0 + 2)
     assert loop.pos()[2] - loop.core.plant.airframe.rest_height == pytest.approx(loop.params["MIS_TAKEOFF_ALT"],
                                                                                abs=0.1)
-    st = loop.take("SYS_STATUS")[-1]  # the battery model: hover draws P / V, P = 3 W + 180 W/kg * mass
-    af = loop.core.plant.airframe
-    hover_a = (3.0 + 180.0 * af.total_mass) / (loop.params["BAT_N_CELLS"] * loop.params["BAT_V_CHARGED"])
-    assert st.current_battery / 100 == pytest.approx(hover_a, rel=0.15) and loop.module.battery.used_mah > 10
     hb = loop.take("HEARTBEAT")[-1]  # sent at once on the mode change
     assert hb.base_mode & 128 and Mode.from_custom_mode(hb.custom_mode) is Mode.HOLD
     assert loop.take("EXTENDED_SYS_STATE")[-1].landed_state == M.MAV_LANDED_STATE_IN_AIR
@@ -151,7 +147,7 @@ def test_mission_upload_then_start_flies_it_and_reports_progress(loop):
     t0 = loop.t
     loop.send(long(loop, M.MAV_CMD_MISSION_START, 0, 0))
     assert ack_of(loop, M.MAV_CMD_MISSION_START, t0).result == 0
-    assert loop.run(90.0, until=lambda lp: lp.vehicle.mission_state == 5)
+    assert loop.run(90.0, until=lambda lp: lp.vehicle.navigator.mission_state == M.MISSION_STATE_COMPLETE)
     reached = [m.seq for m in loop.take("MISSION_ITEM_REACHED", t0)]
     assert reached == [0, 1, 3, 4]  # every nav item, the last included; the DO item is not a nav item
     cur = loop.take("MISSION_CURRENT")[-1]

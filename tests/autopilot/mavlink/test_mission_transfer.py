@@ -7,7 +7,7 @@ import math
 import pytest
 
 from autopilot.mavlink import mission_transfer as mt
-from autopilot.navigator.mission_item import FENCE, MISSION, RALLY, MissionItem
+from autopilot.navigator.mission_item import FENCE, MISSION, RALLY, MissionItemInt
 from coax_link.wire import new_mavlink, pack
 
 VEHICLE = (1, 1)
@@ -18,17 +18,17 @@ LAT, LON = 473977419, 85455938  # degE7
 
 
 def wp(seq, dx=0, hold=0.0, radius=3.0, yaw=NAN, current=0, frame=3, z=10.0):
-    return MissionItem(seq, frame, mt.NAV_WAYPOINT, hold, radius, 0.0, yaw, LAT + dx, LON, z, current)
+    return MissionItemInt(seq, frame, mt.NAV_WAYPOINT, hold, radius, 0.0, yaw, LAT + dx, LON, z, current)
 
 
 def speed(seq, v=5.0):
-    return MissionItem(seq, 2, mt.DO_CHANGE_SPEED, 1.0, v, -1.0, 0.0, 0, 0, NAN)
+    return MissionItemInt(seq, 2, mt.DO_CHANGE_SPEED, 1.0, v, -1.0, 0.0, 0, 0, NAN)
 
 
 # 4 waypoints in frame 3, each followed by DO_CHANGE_SPEED in frame 2, current = 1 on the first
 MAVSDK_MISSION = tuple(item for k in range(4) for item in (wp(2 * k, dx=1000 * k, current=int(k == 0)),
                                                           speed(2 * k + 1, 2.0 + k)))
-OLD = (MissionItem(0, 3, mt.NAV_TAKEOFF, z=5.0, current=1), MissionItem(1, 3, mt.NAV_LAND))
+OLD = (MissionItemInt(0, 3, mt.NAV_TAKEOFF, z=5.0, current=1), MissionItemInt(1, 3, mt.NAV_LAND))
 
 
 def key(item):
@@ -157,12 +157,12 @@ def test_download_of_a_seq_out_of_range_is_invalid_sequence(link):
     assert briefs(link.send(link.mav().mission_request_int_encode(*VEHICLE, 0, RALLY))) == ack(mt.INVALID_SEQUENCE)
 
 
-FENCE_ITEMS = tuple(MissionItem(s, 0, mt.FENCE_POLYGON_INCLUSION, 4.0, x=LAT + dx, y=LON + dy, mission_type=FENCE)
+FENCE_ITEMS = tuple(MissionItemInt(s, 0, mt.FENCE_POLYGON_INCLUSION, 4.0, x=LAT + dx, y=LON + dy, mission_type=FENCE)
                     for s, (dx, dy) in enumerate([(0, 0), (0, 2000), (2000, 2000), (2000, 0)])) + (
-    MissionItem(4, 0, mt.FENCE_CIRCLE_EXCLUSION, 15.0, x=LAT + 1000, y=LON + 1000, mission_type=FENCE),
-    MissionItem(5, 0, mt.FENCE_RETURN_POINT, x=LAT, y=LON, z=488.0, mission_type=FENCE))
-RALLY_ITEMS = (MissionItem(0, 3, mt.RALLY_POINT, x=LAT + 500, y=LON, z=20.0, mission_type=RALLY),
-               MissionItem(1, 6, mt.RALLY_POINT, x=LAT, y=LON + 500, z=20.0, mission_type=RALLY))
+    MissionItemInt(4, 0, mt.FENCE_CIRCLE_EXCLUSION, 15.0, x=LAT + 1000, y=LON + 1000, mission_type=FENCE),
+    MissionItemInt(5, 0, mt.FENCE_RETURN_POINT, x=LAT, y=LON, z=488.0, mission_type=FENCE))
+RALLY_ITEMS = (MissionItemInt(0, 3, mt.RALLY_POINT, x=LAT + 500, y=LON, z=20.0, mission_type=RALLY),
+               MissionItemInt(1, 6, mt.RALLY_POINT, x=LAT, y=LON + 500, z=20.0, mission_type=RALLY))
 
 
 @pytest.mark.parametrize("mission_type, items", [(FENCE, FENCE_ITEMS), (RALLY, RALLY_ITEMS)])
@@ -195,34 +195,34 @@ def test_legacy_mission_item_upload_and_download(link):
 
 # --- validation ------------------------------------------------------------------------------------
 BAD = {
-    "unsupported command": (MissionItem(0, 3, 31, z=10.0), mt.UNSUPPORTED),  # NAV_LOITER_TO_ALT
-    "DO_SET_SERVO": (MissionItem(0, 2, 183), mt.UNSUPPORTED),
+    "unsupported command": (MissionItemInt(0, 3, 31, z=10.0), mt.UNSUPPORTED),  # NAV_LOITER_TO_ALT
+    "DO_SET_SERVO": (MissionItemInt(0, 2, 183), mt.UNSUPPORTED),
     "waypoint in LOCAL_NED": (wp(0, frame=1), mt.UNSUPPORTED_FRAME),
     "waypoint in MISSION frame": (wp(0, frame=2), mt.UNSUPPORTED_FRAME),
-    "takeoff in MISSION frame": (MissionItem(0, 2, mt.NAV_TAKEOFF, z=5.0), mt.UNSUPPORTED_FRAME),
+    "takeoff in MISSION frame": (MissionItemInt(0, 2, mt.NAV_TAKEOFF, z=5.0), mt.UNSUPPORTED_FRAME),
     "speed in a global frame": (dataclasses.replace(speed(0), frame=3), mt.UNSUPPORTED_FRAME),
     "latitude > 90": (dataclasses.replace(wp(0), x=900_000_001), mt.INVALID_PARAM5),
     "longitude < -180": (dataclasses.replace(wp(0), y=-1_800_000_001), mt.INVALID_PARAM6),
-    "land latitude < -90": (MissionItem(0, 3, mt.NAV_LAND, x=-900_000_001), mt.INVALID_PARAM5),
+    "land latitude < -90": (MissionItemInt(0, 3, mt.NAV_LAND, x=-900_000_001), mt.INVALID_PARAM5),
     "altitude NaN": (wp(0, z=NAN), mt.INVALID_PARAM7),
-    "takeoff altitude inf": (MissionItem(0, 3, mt.NAV_TAKEOFF, z=math.inf), mt.INVALID_PARAM7),
+    "takeoff altitude inf": (MissionItemInt(0, 3, mt.NAV_TAKEOFF, z=math.inf), mt.INVALID_PARAM7),
     "negative hold": (wp(0, hold=-1.0), mt.INVALID_PARAM1),
     "infinite hold": (wp(0, hold=math.inf), mt.INVALID_PARAM1),
-    "negative loiter time": (MissionItem(0, 3, mt.NAV_LOITER_TIME, -5.0, z=10.0), mt.INVALID_PARAM1),
-    "negative delay": (MissionItem(0, 2, mt.NAV_DELAY, -2.0), mt.INVALID_PARAM1),
+    "negative loiter time": (MissionItemInt(0, 3, mt.NAV_LOITER_TIME, -5.0, z=10.0), mt.INVALID_PARAM1),
+    "negative delay": (MissionItemInt(0, 2, mt.NAV_DELAY, -2.0), mt.INVALID_PARAM1),
     "negative acceptance radius": (wp(0, radius=-1.0), mt.INVALID_PARAM2),
     "speed 0": (speed(0, 0.0), mt.INVALID_PARAM2),
     "speed -2": (speed(0, -2.0), mt.INVALID_PARAM2),
     "speed NaN": (speed(0, NAN), mt.INVALID_PARAM2),
-    "jump to negative seq": (MissionItem(0, 2, mt.DO_JUMP, -1.0, 1.0), mt.INVALID_PARAM1),
-    "jump to seq 0.5": (MissionItem(0, 2, mt.DO_JUMP, 0.5, 1.0), mt.INVALID_PARAM1),
-    "jump repeat -2": (MissionItem(0, 2, mt.DO_JUMP, 0.0, -2.0), mt.INVALID_PARAM2),
-    "polygon of 2 vertices": (MissionItem(0, 0, mt.FENCE_POLYGON_EXCLUSION, 2.0, mission_type=FENCE),
+    "jump to negative seq": (MissionItemInt(0, 2, mt.DO_JUMP, -1.0, 1.0), mt.INVALID_PARAM1),
+    "jump to seq 0.5": (MissionItemInt(0, 2, mt.DO_JUMP, 0.5, 1.0), mt.INVALID_PARAM1),
+    "jump repeat -2": (MissionItemInt(0, 2, mt.DO_JUMP, 0.0, -2.0), mt.INVALID_PARAM2),
+    "polygon of 2 vertices": (MissionItemInt(0, 0, mt.FENCE_POLYGON_EXCLUSION, 2.0, mission_type=FENCE),
                               mt.INVALID_PARAM1),
-    "circle of radius 0": (MissionItem(0, 0, mt.FENCE_CIRCLE_INCLUSION, 0.0, mission_type=FENCE), mt.INVALID_PARAM1),
+    "circle of radius 0": (MissionItemInt(0, 0, mt.FENCE_CIRCLE_INCLUSION, 0.0, mission_type=FENCE), mt.INVALID_PARAM1),
     "waypoint as fence": (dataclasses.replace(wp(0), mission_type=FENCE), mt.UNSUPPORTED),
-    "rally latitude": (MissionItem(0, 3, mt.RALLY_POINT, x=910_000_000, mission_type=RALLY), mt.INVALID_PARAM5),
-    "rally point as mission": (MissionItem(0, 3, mt.RALLY_POINT), mt.UNSUPPORTED),
+    "rally latitude": (MissionItemInt(0, 3, mt.RALLY_POINT, x=910_000_000, mission_type=RALLY), mt.INVALID_PARAM5),
+    "rally point as mission": (MissionItemInt(0, 3, mt.RALLY_POINT), mt.UNSUPPORTED),
 }
 
 
@@ -245,15 +245,15 @@ def test_bad_item_gets_its_result_and_leaves_the_old_list(link, name):
 GOOD = {
     "waypoint at 0, 0": dataclasses.replace(wp(0), x=0, y=0),
     "fly-through, default radius": wp(0, hold=0.0, radius=0.0),
-    "land here": MissionItem(0, 3, mt.NAV_LAND),
-    "takeoff here": MissionItem(0, 6, mt.NAV_TAKEOFF, z=5.0),
-    "loiter here": MissionItem(0, 0, mt.NAV_LOITER_TIME, 10.0, z=5.0),
-    "RTL in MISSION frame": MissionItem(0, 2, mt.NAV_RETURN_TO_LAUNCH),
-    "RTL in frame 3": MissionItem(0, 3, mt.NAV_RETURN_TO_LAUNCH, z=NAN),
-    "delay in MISSION frame": MissionItem(0, 2, mt.NAV_DELAY, 3.0),
+    "land here": MissionItemInt(0, 3, mt.NAV_LAND),
+    "takeoff here": MissionItemInt(0, 6, mt.NAV_TAKEOFF, z=5.0),
+    "loiter here": MissionItemInt(0, 0, mt.NAV_LOITER_TIME, 10.0, z=5.0),
+    "RTL in MISSION frame": MissionItemInt(0, 2, mt.NAV_RETURN_TO_LAUNCH),
+    "RTL in frame 3": MissionItemInt(0, 3, mt.NAV_RETURN_TO_LAUNCH, z=NAN),
+    "delay in MISSION frame": MissionItemInt(0, 2, mt.NAV_DELAY, 3.0),
     "speed no change": speed(0, -1.0),
     "speed in frame 0": dataclasses.replace(speed(0), frame=0),
-    "jump forever": MissionItem(0, 2, mt.DO_JUMP, 0.0, -1.0),
+    "jump forever": MissionItemInt(0, 2, mt.DO_JUMP, 0.0, -1.0),
     "terrain frames": wp(0, frame=10),
 }
 
@@ -265,7 +265,7 @@ def test_valid_edge_cases_are_accepted(name):
 
 
 @pytest.mark.parametrize("mission_type, items", [
-    (MISSION, (wp(0), wp(1), MissionItem(2, 2, mt.DO_JUMP, 3.0, 1.0))),  # target beyond the list
+    (MISSION, (wp(0), wp(1), MissionItemInt(2, 2, mt.DO_JUMP, 3.0, 1.0))),  # target beyond the list
     (FENCE, FENCE_ITEMS[1:]),  # a 4-vertex polygon with 3 vertices
     (FENCE, FENCE_ITEMS[:2] + (dataclasses.replace(FENCE_ITEMS[2], param1=3.0),) + FENCE_ITEMS[3:]),
 ])

@@ -1,5 +1,5 @@
-"""Parameter table, persistent store and the MAVLink parameter protocol (every message goes
-through real MAVLink 2 bytes: GCS -> vehicle -> GCS)."""
+"""Parameter table (what the owners declare), persistent store and the MAVLink parameter
+protocol (every message goes through real MAVLink 2 bytes: GCS -> vehicle -> GCS)."""
 import json
 import math
 import struct
@@ -7,10 +7,11 @@ import struct
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.flight.control.design import LqrWeights
-from autopilot.mavlink.params import (BURST, INT32, PARAM_DEFS, REAL32, ParamDef, ParamProtocol, ParamStore,
-                                      controller_switches, decode_value, default_params_path, encode_value,
-                                      estimator_switches, weights_from)
+from autopilot.flight.control.design import ControllerConfig, LqrWeights
+from autopilot.flight.state_estimate import AidingConfig
+from autopilot.mavlink.params import (BURST, PARAM_DEFS, PARAM_OWNERS, ParamProtocol, ParamStore, decode_value,
+                                      default_params_path, encode_value)
+from autopilot.parameters import INERT_PREFIX, INT32, REAL32, ParamDef, collect, configured, declared, param_values
 from coax_link.wire import new_mavlink, pack
 
 SYS, COMP = 1, 1
@@ -88,6 +89,48 @@ def test_table_has_px4_names_qgc_needs_and_our_own():
     assert store["MIS_TAKEOFF_ALT"] == 2.0 and store["MPC_XY_CRUISE"] == 0.5
 
 
+def test_every_parameter_is_described_grouped_in_range_and_declared_once(store):
+    """The table is complete enough to serve as PX4's parameter metadata."""
+    for name in store.names:
+        d = store.definition(name)
+        assert d.description.removeprefix(INERT_PREFIX).strip() and d.group.strip(), name
+        assert d.min <= d.default <= d.max, name
+    owned = [d.name for o in PARAM_OWNERS for d in declared(o)]
+    assert len(owned) == len(set(owned)) and set(owned) <= set(store.names)
+    assert len(store) == len({d.name for d in PARAM_DEFS}) == len(PARAM_DEFS)
+    with pytest.raises(ValueError, match="COAX_EKF_GPS declared twice"):
+        collect([AidingConfig, ControllerConfig, AidingConfig])
+
+
+def test_mav_sys_id_and_qgc_setup_ids_say_they_are_inert():
+    defs = {d.name: d for d in PARAM_DEFS}
+    inert = {"MAV_SYS_ID", "SYS_AUTOSTART", "CAL_ACC0_ID", "CAL_GYRO0_ID", "SENS_BOARD_ROT", "SENS_DPRES_OFF",
+             "TRIG_MODE", "UAVCAN_ENABLE"} | {f"CAL_MAG{i}_{s}" for i in range(4) for s in ("ID", "ROT")} \
+        | {f"SENS_BOARD_{a}_OFF" for a in "XYZ"}
+    assert {n for n, d in defs.items() if d.inert} >= inert
+    assert all(defs[n].description.startswith("INERT: ") for n in inert)
+    assert "--instance" in defs["MAV_SYS_ID"].description
+    assert not any(defs[n].inert for n in ("COAX_FF_EN", "COAX_EKF_MAG", "COAX_LQR_Q_X"))
+
+
+def test_a_declaring_field_defaults_to_its_parameter():
+    """One default per knob: each owner's field defaults are its parameters' defaults."""
+    defs = {d.name: d for d in PARAM_DEFS}
+    for owner in PARAM_OWNERS:
+        assert param_values(owner()) == {d.name: defs[d.name].default for d in declared(owner)}, owner
+    assert ControllerConfig().weights == LqrWeights() and ControllerConfig().feedforward is True
+
+
+def test_a_tuple_of_weights_declares_one_parameter_per_element_in_field_order():
+    names = [d.name for d in declared(LqrWeights)]
+    w = LqrWeights()
+    assert len(names) == len(w.q) + len(w.r) + len(w.q_int) + len(w.q_rotor) == 25
+    assert names[:3] == ["COAX_LQR_Q_X", "COAX_LQR_Q_Y", "COAX_LQR_Q_Z"] and names[8] == "COAX_LQR_Q_DX"
+    assert names[16:] == ["COAX_LQR_R_TP", "COAX_LQR_R_TR", "COAX_LQR_R_W1", "COAX_LQR_R_W2", "COAX_LQR_I_X",
+                          "COAX_LQR_I_Y", "COAX_LQR_I_Z", "COAX_LQR_W_1", "COAX_LQR_W_2"]
+    assert configured(LqrWeights, {n: float(i) for i, n in enumerate(names)}).q[8] == 8.0
+
+
 def test_param_def_refuses_bad_definitions():
     with pytest.raises(ValueError, match="1-16"):
         ParamDef("COAX_NAME_TOO_LONG", REAL32, 0.0, 0.0, 1.0)
@@ -144,21 +187,24 @@ def test_hash_is_px4s_crc_over_names_and_value_bytes_in_index_order(store):
 
 
 def test_controller_and_estimator_settings_from_params(store):
-    assert weights_from(store) == LqrWeights()
-    assert controller_switches(store) == {"feedforward": True, "integral": True}
-    assert estimator_switches(store) == {"gps": True, "baro": True, "mag": True}
+    assert configured(ControllerConfig, store) == ControllerConfig()
+    assert configured(AidingConfig, store) == AidingConfig()
     store.set("COAX_LQR_Q_Z", 80.0)
     store.set("COAX_LQR_R_W1", 1.5)
     store.set("COAX_LQR_I_Y", 5.0)
     store.set("COAX_LQR_Q_DTHP", 2.0)
     store.set("COAX_INT_EN", 0)
     store.set("COAX_EKF_MAG", 0)
-    w0, w = LqrWeights(), weights_from(store)
+    base = ControllerConfig(rate_hz=500.0, delay_samples=1)
+    ctl, w0 = configured(base, store), LqrWeights()
+    w = ctl.weights
     assert w.q == w0.q[:2] + (80.0,) + w0.q[3:14] + (2.0,) + w0.q[15:]
     assert w.r == (w0.r[0], w0.r[1], 1.5, w0.r[3])
     assert w.q_int == (w0.q_int[0], 5.0, w0.q_int[2]) and w.q_rotor == w0.q_rotor
-    assert controller_switches(store) == {"feedforward": True, "integral": False}
-    assert estimator_switches(store) == {"gps": True, "baro": True, "mag": False}
+    assert (ctl.feedforward, ctl.integral) == (True, False)
+    assert (ctl.rate_hz, ctl.delay_samples) == (500.0, 1)  # not parameters: kept from the base
+    assert configured(AidingConfig, store) == AidingConfig(mag=False)
+    assert param_values(ctl) == {d.name: store[d.name] for d in declared(ControllerConfig)}  # the inverse
 
 
 # --- persistence --------------------------------------------------------------------------

@@ -1,32 +1,51 @@
-"""A small in-process loop for vehicle tests: SimulatorCore (no sensors) + FlightStack on the
-true state + Vehicle, stepped at the controller rate as coax_sim/runner.py does."""
+"""A small in-process loop for commander and navigator tests: SimulatorCore (no sensors) +
+FlightStack on the true state + Navigator + Commander, stepped at the controller rate as
+coax_sim/runner.py does."""
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.commander import Commander
+from autopilot.commander.config import CommanderConfig
+from autopilot.commander.events import Events
+from autopilot.commander.modes import Mode
 from autopilot.flight.stack import FlightStack
-from autopilot.commander.vehicle import Vehicle
+from autopilot.navigator.config import NavigatorConfig
+from autopilot.navigator.mission_item import MissionItemInt
+from autopilot.navigator.navigator import Navigator
 from coax_model.airframe import load_airframe
-from coax_model.frames import enu_to_ned, ned_to_geodetic
+from coax_model.frames import Home, enu_to_ned, ned_to_geodetic
 from sitl.core import SimulatorCore
 
+M = mavlink
 AF = load_airframe()
-PARAMS = {"MIS_TAKEOFF_ALT": 2.0, "RTL_RETURN_ALT": 3.0, "MPC_XY_CRUISE": 1.0, "MPC_XY_VEL_MAX": 2.0, "MPC_Z_VEL_MAX_UP": 1.0,
-          "MPC_Z_VEL_MAX_DN": 0.7, "MPC_LAND_SPEED": 0.5, "NAV_ACC_RAD": 0.3, "COM_DISARM_LAND": 2.0,
-          "COM_DISARM_PRFLT": 10.0, "COM_OF_LOSS_T": 1.0}
+REST = AF.rest_height
+OK = (M.MAV_RESULT_ACCEPTED, "")
+# faster than the defaults, so that the tests fly quickly
+NAV = NavigatorConfig(cruise_mps=1.0, climb_max_mps=1.0, descent_max_mps=0.7)
+CMD = CommanderConfig(land_speed=0.5)
+
+
+def vehicle(stack: FlightStack, nav: NavigatorConfig = NAV, cmd: CommanderConfig = CMD,
+            home: Home = Home()) -> Commander:
+    """The commander (and its navigator) of a stack."""
+    events = Events()
+    return Commander(stack, Navigator(stack, nav, home, events), cmd, events)
 
 
 class Loop:
     """One vehicle in one process; ``run`` advances sim time and keeps every event and the
     true position and reference at each step."""
 
-    def __init__(self, **params: float):
+    def __init__(self, nav: NavigatorConfig = NAV, cmd: CommanderConfig = CMD):
         self.core = SimulatorCore(AF, sensors=False)
         self.stack = FlightStack(AF, estimator="truth", home=self.core.home)
-        self.params = {**PARAMS, **params}
-        self.vehicle = Vehicle(self.stack, self.params, self.core.home)
+        self.commander = vehicle(self.stack, nav, cmd, self.core.home)
+        self.navigator = self.commander.navigator
         self.events: list[tuple[float, str, object]] = []
         self.ts: list[float] = []
         self.truth: list[np.ndarray] = []
@@ -49,10 +68,10 @@ class Loop:
         core, t = self.core, self.core.t
         core.sensor_step(want_truth=False)
         self.stack.set_truth(core.plant.q.copy(), core.plant.qd.copy())
-        cmd = self.vehicle.step(t)
-        core.apply(cmd, self.vehicle.armed)
+        cmd = self.commander.step(t)
+        core.apply(cmd, self.commander.armed)
         core.advance()
-        self.events += [(t, kind, value) for kind, value in self.vehicle.events()]
+        self.events += [(t, kind, value) for kind, value in self.commander.events()]
         ref = self.stack.reference
         self.ts.append(t)
         self.truth.append(core.plant.q[:3].copy())
@@ -76,3 +95,26 @@ class Loop:
         ts, truth, refs = np.array(self.ts), np.array(self.truth), np.array(self.refs)
         m = (ts >= t0) & (refs[:, 2] >= AF.rest_height)
         return np.linalg.norm(truth[m] - refs[m], axis=1)
+
+    def item(self, seq: int, command: int, pos_w=None, frame: int = M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+             **params) -> MissionItemInt:
+        """A mission item; pos_w (m, W) becomes lat/lon degE7 and an altitude above home."""
+        x = y = 0
+        z = params.pop("z", 0.0)
+        if pos_w is not None:
+            lat, lon, _ = self.geodetic(pos_w)
+            x, y, z = round(lat * 1e7), round(lon * 1e7), pos_w[2] - REST
+        return MissionItemInt(seq, frame, command, x=x, y=y, z=z, **params)
+
+    def wait_disarmed(self, seconds: float) -> bool:
+        return self.run(seconds, lambda lp: not lp.commander.armed)
+
+
+def airborne(alt: float = 2.0, **nav) -> Loop:
+    """A vehicle hovering alt m above home after a NaN takeoff (MIS_TAKEOFF_ALT = alt)."""
+    loop = Loop(dataclasses.replace(NAV, takeoff_alt_m=alt, **nav))
+    c = loop.commander
+    loop.run(0.1)
+    assert c.arm(loop.t) == OK and c.takeoff(loop.t) == OK
+    assert loop.run(20.0, lambda lp: c.mode is Mode.HOLD)
+    return loop

@@ -1,0 +1,254 @@
+"""The commander: arming and disarming, the mode the vehicle is in and every switch of it, the
+answers to commands, and the failsafes (as mode switches). The navigator flies the active mode.
+
+Commands behave as PX4 answers them (docs/px4-reference.md#command-answers) and return
+``(MAV_RESULT, reason)``: reason is '' when accepted, else a short text the MAVLink module sends
+as STATUSTEXT. A mode that is done hands over (``NavigatorMode.handover``) and the commander
+switches; a failsafe is checked every step while armed and acts by a switch and a warning. No
+sockets, no clocks: times are sim seconds, passed in.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from autopilot.commander.arming import Phase
+from autopilot.commander.config import CommanderConfig
+from autopilot.commander.events import Event, Events
+from autopilot.commander.modes import Mode
+from autopilot.flight.stack import FlightStack
+from autopilot.navigator.loiter import Reposition
+from autopilot.navigator.mission_item import MissionItemInt
+from autopilot.navigator.navigator import Navigator
+from autopilot.navigator.orbit import Orbit
+from coax_model.frames import Home
+
+M = mavlink
+Result = tuple[int, str]  # (MAV_RESULT, reason)
+OFFBOARD_FRESH_S = 0.5  # the switch to Offboard needs a setpoint at most this old
+ORBIT_MIN_RADIUS_M = 0.1
+
+
+class Commander:
+    """The modes and commands of one vehicle; ``step`` at the controller rate. ``config`` may be
+    replaced at any time (a parameter set); it reaches the stack's arming state machine and land
+    detector too. ``events`` gets ("mode", Mode), ("armed", bool) and the commander's STATUSTEXTs."""
+
+    def __init__(self, stack: FlightStack, navigator: Navigator, config: CommanderConfig, events: Events):
+        self.stack, self.navigator, self._events = stack, navigator, events
+        self.config = config
+        self.mode = Mode.HOLD
+        self._was_armed = False
+        self._on_ground_since: float | None = None  # Land / Return armed on the ground: since when (s)
+
+    @property
+    def config(self) -> CommanderConfig:
+        return self._config
+
+    @config.setter
+    def config(self, config: CommanderConfig) -> None:
+        self._config = config
+        self.stack.configure_commander(config)
+
+    # --- state for telemetry ----------------------------------------------------------------
+    @property
+    def armed(self) -> bool:
+        return self.stack.arming.armed
+
+    @property
+    def landed_state(self) -> int:
+        """MAV_LANDED_STATE."""
+        a = self.stack.arming
+        if a.phase in (Phase.DISARMED, Phase.ARMED) or a.touched_down:
+            return M.MAV_LANDED_STATE_ON_GROUND
+        if a.phase is Phase.LANDING:
+            return M.MAV_LANDED_STATE_LANDING
+        return M.MAV_LANDED_STATE_TAKEOFF if self.navigator.taking_off else M.MAV_LANDED_STATE_IN_AIR
+
+    def events(self) -> list[Event]:
+        """What the commander and the navigator did since the last call (``Events``)."""
+        return self._events.drain()
+
+    # --- commands ---------------------------------------------------------------------------
+    def arm(self, t: float, force: bool = False) -> Result:
+        """ARM_DISARM p1 = 1: needs the estimator ready and, unless forced, the vehicle on the
+        ground. The mode starts; one that cannot fly now (Land, Return, Mission without items,
+        Offboard without setpoints) gives way to Hold (a forced arm in the air holds there)."""
+        if self.armed:
+            return M.MAV_RESULT_ACCEPTED, ""
+        ok, why = self.stack.arm(t, force)
+        if not ok:
+            est = self.stack.estimator
+            code = M.MAV_RESULT_TEMPORARILY_REJECTED if est is not None and not est.ready else M.MAV_RESULT_DENIED
+            return code, f"Arming denied: {why}"
+        self.navigator.home = self.navigator.geodetic(self.stack.q[:3])
+        self._sync()
+        mode = self.mode
+        flies = mode not in (Mode.LAND, Mode.RETURN) and self._unavailable(mode, t) is None
+        self._switch(t, mode if flies else Mode.HOLD)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def disarm(self, force: bool = False) -> Result:
+        """ARM_DISARM p1 = 0: on the ground only, unless forced."""
+        if not self.armed:
+            return M.MAV_RESULT_ACCEPTED, ""
+        a = self.stack.arming
+        if not (force or a.phase is Phase.ARMED or a.touched_down or self.stack.on_ground):
+            return M.MAV_RESULT_DENIED, "Disarming denied: not landed"
+        self._disarm()
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def takeoff(self, t: float, alt_amsl_m: float = math.nan) -> Result:
+        """NAV_TAKEOFF: Takeoff mode, climbing in place to alt_amsl_m (NaN or below home + 1 m:
+        MIS_TAKEOFF_ALT above home), then Hold. Disarmed, as PX4: arming next starts the climb
+        (QGroundControl's order)."""
+        if self.stack.arming.touched_down:
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, "Takeoff denied: landing"
+        self.navigator.takeoff.alt_amsl_m = alt_amsl_m
+        self._switch(t, Mode.TAKEOFF)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def land(self, t: float) -> Result:
+        """NAV_LAND: land where the vehicle is, disarm COM_DISARM_LAND s after touchdown."""
+        self._switch(t, Mode.LAND)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def rtl(self, t: float) -> Result:
+        """NAV_RETURN_TO_LAUNCH: climb to RTL_RETURN_ALT above home if lower, fly home, land."""
+        self._switch(t, Mode.RETURN)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def set_mode(self, t: float, mode: Mode) -> Result:
+        """DO_SET_MODE to a PX4 custom mode; the same mode again changes nothing."""
+        if mode is self.mode:
+            return M.MAV_RESULT_ACCEPTED, ""
+        if (refused := self._unavailable(mode, t)) is not None:
+            return refused
+        if mode is Mode.TAKEOFF:
+            return self.takeoff(t)
+        self._switch(t, mode)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def mission_start(self, t: float, first_seq: int = 0) -> Result:
+        """MISSION_START: Mission mode from item first_seq, and arm."""
+        if not self.navigator.items:
+            return M.MAV_RESULT_DENIED, "Mission start denied: no mission"
+        if not 0 <= first_seq < len(self.navigator.items):
+            return M.MAV_RESULT_DENIED, f"Mission start denied: no item {first_seq}"
+        self.navigator.start_mission(first_seq)
+        self._switch(t, Mode.MISSION)
+        return (M.MAV_RESULT_ACCEPTED, "") if self.armed else self.arm(t)
+
+    def reposition(self, t: float, lat_deg: float, lon_deg: float, alt_amsl_m: float,
+                   yaw_rad: float = math.nan, speed_mps: float = math.nan) -> Result:
+        """DO_REPOSITION (goto): Hold, flying to the point (``Reposition``)."""
+        if not self.armed or not self.stack.take_over():
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, "Reposition denied: not flying"
+        self.navigator.loiter.reposition = Reposition(lat_deg, lon_deg, alt_amsl_m, yaw_rad, speed_mps)
+        self._switch(t, Mode.HOLD)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def orbit(self, t: float, radius_m: float, speed_mps: float, lat_deg: float, lon_deg: float,
+              alt_amsl_m: float) -> Result:
+        """DO_ORBIT (``Orbit``), |radius| at least ORBIT_MIN_RADIUS_M; Position mode."""
+        if not self.armed or not self.stack.take_over():
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, "Orbit denied: not flying"
+        if not math.isfinite(radius_m) or abs(radius_m) < ORBIT_MIN_RADIUS_M:
+            return M.MAV_RESULT_DENIED, f"Orbit denied: radius must be at least {ORBIT_MIN_RADIUS_M:g} m"
+        self.navigator.orbit.request = Orbit(radius_m, speed_mps, lat_deg, lon_deg, alt_amsl_m)
+        self._switch(t, Mode.POSITION)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def set_home(self, use_current: bool, lat_deg: float = math.nan, lon_deg: float = math.nan,
+                 alt_amsl_m: float = math.nan) -> Result:
+        """DO_SET_HOME: here, or the given point (NaN keeps that coordinate of the current home)."""
+        nav = self.navigator
+        if use_current:
+            nav.home = nav.geodetic(self.stack.q[:3])
+        else:
+            keep = lambda x, old: float(x) if math.isfinite(x) else old  # noqa: E731
+            h = nav.home
+            nav.home = Home(keep(lat_deg, h.lat_deg), keep(lon_deg, h.lon_deg), keep(alt_amsl_m, h.alt_m))
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def set_mission(self, items: Sequence[MissionItemInt]) -> None:
+        """An accepted mission upload (``Navigator.set_mission``); an empty one leaves Mission for Hold."""
+        nav = self.navigator
+        nav.set_mission(items)
+        if self.mode is Mode.MISSION and not nav.items:
+            self._switch(nav.t, Mode.HOLD)
+        self._follow(nav.t)
+
+    def step(self, t: float) -> np.ndarray:
+        """The command [tau_p, tau_r, w1, w2] for the period starting at t: failsafes, the
+        on-ground disarm of a Land, the navigator's step (and its handover), the flight stack."""
+        failsafe = self._failsafe(t)
+        if failsafe is not None:
+            mode, why = failsafe
+            self._events.say(why, M.MAV_SEVERITY_WARNING)
+            self._switch(t, mode)
+        since = self._on_ground_since
+        if since is not None and 0.0 <= self.config.disarm_after_land_s <= t - since:
+            self._disarm()
+        self.navigator.step(t)
+        self._follow(t)
+        phase = self.stack.phase
+        u = self.stack.step(t)
+        if phase is not Phase.DISARMED and not self.armed:
+            self._events.say("Disarmed: no takeoff" if phase is Phase.ARMED else "Landed: disarmed",
+                             M.MAV_SEVERITY_INFO)
+        self._sync()
+        return u
+
+    # --- decisions --------------------------------------------------------------------------
+    def _failsafe(self, t: float) -> tuple[Mode, str] | None:
+        """The failsafe that acts at t, if any: (the mode to switch to, the warning)."""
+        if not self.armed:
+            return None
+        if self.mode is Mode.OFFBOARD and self.navigator.offboard.setpoint_age(t) > self.config.offboard_loss_s:
+            return Mode.HOLD, "Offboard setpoints lost: switching to Hold"
+        return None
+
+    def _switch(self, t: float, mode: Mode) -> None:
+        """Make ``mode`` the vehicle's mode and, armed, (re)start it in the navigator. Land or
+        Return armed on the ground (no takeoff) has nothing to fly: disarm COM_DISARM_LAND s later."""
+        if mode is not self.mode:
+            self.mode = mode
+            self._events.emit("mode", mode)
+        grounded = self.armed and mode in (Mode.LAND, Mode.RETURN) and self.stack.phase is Phase.ARMED
+        self._on_ground_since = t if grounded else None
+        if self.armed:
+            self.navigator.activate(mode, t)
+            self._follow(t)
+
+    def _follow(self, t: float) -> None:
+        """Switch to the mode the active one hands over to, if it is done."""
+        nxt = self.navigator.handover
+        if nxt is not None:
+            self._switch(t, nxt)
+
+    def _disarm(self) -> None:
+        self.stack.arming.disarm()
+        self._sync()
+
+    def _sync(self) -> None:
+        """Report an arming change; a disarm ends the active mode."""
+        if self.armed == self._was_armed:
+            return
+        self._was_armed = self.armed
+        self._events.emit("armed", self.armed)
+        if not self.armed:
+            self.navigator.deactivate()
+            self._on_ground_since = None
+
+    def _unavailable(self, mode: Mode, t: float) -> Result | None:
+        """Why ``mode`` cannot start at t (None: it can): Mission needs a mission, Offboard a
+        setpoint at most OFFBOARD_FRESH_S old."""
+        if mode is Mode.MISSION and not self.navigator.items:
+            return M.MAV_RESULT_DENIED, "Mission denied: no mission"
+        if mode is Mode.OFFBOARD and self.navigator.offboard.setpoint_age(t) > OFFBOARD_FRESH_S:
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, "Offboard denied: no recent setpoint"
+        return None

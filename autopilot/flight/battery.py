@@ -1,0 +1,102 @@
+"""The autopilot's battery estimate from what the battery monitor measures (BatterySample:
+voltage and current), as PX4's ``Battery`` library makes it (parameters BAT_*, group "Battery
+Calibration").
+
+- Charge used: the current integrated over the time between samples (mAh).
+- Voltage-based state of charge: the cell voltage, corrected for the load drop, placed linearly
+  between BAT_V_EMPTY (0) and BAT_V_CHARGED (1). The correction adds BAT_R_INTERNAL x current
+  to the pack voltage when BAT_R_INTERNAL > 0, else BAT_V_LOAD_DROP x throttle to the cell
+  voltage (PX4's linear throttle model).
+- Fused: it starts at the voltage-based value; each sample then subtracts the charge used
+  since the last one over BAT_CAPACITY and pulls toward the voltage-based value with the weight
+  3e-4 (1 - voltage-based) per 10 ms (PX4's per-update weight at its 100 Hz battery rate; the
+  lower the voltage, the more it counts); it never exceeds 1 - used / BAT_CAPACITY.
+
+No filtering (PX4 low-passes voltage and current; the simulator's samples are noise-free). A
+sample without a current (NaN) counts no charge; counting resumes from the next one with a current.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from autopilot.parameters import param
+from coax_model.samples import BatterySample
+
+GROUP = "Battery Calibration"
+_WEIGHT_PER_S = 3e-4 / 0.01  # PX4: 3e-4 per update at 100 Hz
+
+
+@dataclass(frozen=True)
+class BatteryConfig:
+    """The pack as the parameters describe it."""
+    cells: int = param("BAT_N_CELLS", 3, 1, 16, "", "cells in series", group=GROUP)
+    v_charged: float = param("BAT_V_CHARGED", 4.05, 3.0, 5.0, "V", "full cell voltage", group=GROUP)
+    v_empty: float = param("BAT_V_EMPTY", 3.5, 2.5, 4.5, "V", "empty cell voltage", group=GROUP)
+    v_load_drop: float = param("BAT_V_LOAD_DROP", 0.3, 0.0, 1.0, "V", "cell voltage drop under load", group=GROUP)
+    capacity_mah: float = param("BAT_CAPACITY", 5000.0, 100.0, 100_000.0, "mAh", "battery capacity", group=GROUP)
+    # 0.08: the default airframe's simulated pack (3 cells x 0.3 V drop at its 11.4 A hover current)
+    r_internal: float = param("BAT_R_INTERNAL", 0.08, 0.0, 1.0, "Ohm",
+                              "internal resistance of the whole pack (0: use BAT_V_LOAD_DROP)", group=GROUP)
+    # for the low-battery failsafe (not acted on yet)
+    low_thr: float = param("BAT_LOW_THR", 0.15, 0.12, 0.5, "norm", "low battery threshold, fraction of capacity",
+                           group=GROUP, inert=True)
+    crit_thr: float = param("BAT_CRIT_THR", 0.07, 0.05, 0.1, "norm", "critical battery threshold", group=GROUP,
+                            inert=True)
+    emergency_thr: float = param("BAT_EMERGEN_THR", 0.05, 0.03, 0.07, "norm", "emergency battery threshold",
+                                 group=GROUP, inert=True)
+
+
+@dataclass(frozen=True)
+class BatteryEstimate:
+    """What the autopilot reports (BATTERY_STATUS, SYS_STATUS)."""
+    voltage_v: float  # pack, as measured, V
+    current_a: float  # as measured, A (NaN: not measured)
+    used_mah: float  # charge used since the first sample, mAh
+    remaining: float  # state of charge, 0..1
+
+
+def _fraction(x: float, lo: float, hi: float) -> float:
+    """x placed linearly between lo (0) and hi (1), clamped."""
+    if x <= lo:
+        return 0.0
+    if x >= hi:
+        return 1.0
+    return (x - lo) / (hi - lo)
+
+
+class BatteryEstimator:
+    """The estimate from the samples so far (``estimate`` is None before the first)."""
+
+    def __init__(self, config: BatteryConfig = BatteryConfig()):
+        self.config = config
+        self.estimate: BatteryEstimate | None = None
+        self._t = math.nan  # time of the last sample, s
+        self._counting = False  # the last sample had a current: count the charge from it
+
+    def voltage_based(self, voltage_v: float, current_a: float, throttle: float) -> float:
+        """State of charge from the load-compensated cell voltage, 0..1."""
+        c = self.config
+        if c.r_internal > 0.0:
+            drop = c.r_internal * current_a / c.cells if math.isfinite(current_a) else 0.0
+        else:
+            drop = c.v_load_drop * throttle
+        return _fraction(voltage_v / c.cells + drop, c.v_empty, c.v_charged)
+
+    def update(self, s: BatterySample, throttle: float = 0.0) -> BatteryEstimate:
+        """Take one sample; ``throttle`` (0..1) is the rotor command's fraction of full speed
+        (used only by the BAT_V_LOAD_DROP correction)."""
+        c, last = self.config, self.estimate
+        soc_v = self.voltage_based(s.voltage_v, s.current_a, throttle)
+        measured = math.isfinite(s.current_a)
+        dt = max(0.0, s.t - self._t) if last is not None else 0.0
+        step_mah = s.current_a * dt / 3.6 if measured and self._counting else 0.0
+        self._t, self._counting = s.t, measured
+        if last is None:
+            used, soc = 0.0, soc_v
+        else:
+            used = last.used_mah + step_mah
+            w = min(1.0, _WEIGHT_PER_S * dt) * (1.0 - soc_v)
+            soc = max(0.0, (1.0 - w) * last.remaining + w * soc_v - step_mah / c.capacity_mah)
+        self.estimate = BatteryEstimate(s.voltage_v, s.current_a, used, min(soc, max(0.0, 1.0 - used / c.capacity_mah)))
+        return self.estimate

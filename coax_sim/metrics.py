@@ -1,0 +1,90 @@
+"""Metrics of a flight (a ``runner.FlightData``, or a flight read back from its log): tracking of
+the TRUE position against the reference, estimation errors of EKF flights, and the run summary
+every flight mode writes (``run_metrics``). Paper frames (W z-up), SI units; angles in deg."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from autopilot.commander.arming import Phase
+from coax_model.airframe import Airframe
+
+
+def attitude_error_deg(euler_true: np.ndarray, euler_ref: np.ndarray) -> np.ndarray:
+    """Angle (deg) of R_ref^T R_true per row, from ZYX Euler angles (n, 3)."""
+    R_true = Rotation.from_euler("ZYX", euler_true[:, ::-1])
+    R_ref = Rotation.from_euler("ZYX", euler_ref[:, ::-1])
+    return np.degrees((R_ref.inv() * R_true).magnitude())
+
+
+def estimation_metrics(data: Any) -> dict:
+    """EKF error against truth over the tracking window, and the raw GPS / baro error RMS."""
+    t0, t1 = data.tracking
+    m = (data.t >= t0) & (data.t <= t1)
+    est, tru = data.estimate[m], data.truth[m]
+    att = attitude_error_deg(tru[:, 3:6], est[:, 3:6])
+    out = {
+        "ekf_rms_pos_err_m": float(np.sqrt(np.mean(np.sum((est[:, :3] - tru[:, :3]) ** 2, axis=1)))),
+        "ekf_rms_horiz_pos_err_m": float(np.sqrt(np.mean(np.sum((est[:, :2] - tru[:, :2]) ** 2, axis=1)))),
+        "ekf_rms_vert_pos_err_m": float(np.sqrt(np.mean((est[:, 2] - tru[:, 2]) ** 2))),
+        "ekf_rms_vel_err_mps": float(np.sqrt(np.mean(np.sum((est[:, 8:11] - tru[:, 8:11]) ** 2, axis=1)))),
+        "ekf_rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
+    }
+    for i, name in enumerate(("roll", "pitch")):
+        out[f"ekf_rms_{name}_err_deg"] = float(np.degrees(np.sqrt(np.mean((est[:, 3 + i] - tru[:, 3 + i]) ** 2))))
+    yaw_err = (est[:, 5] - tru[:, 5] + np.pi) % (2 * np.pi) - np.pi
+    out["ekf_rms_yaw_err_deg"] = float(np.degrees(np.sqrt(np.mean(yaw_err**2))))
+    g = data.gps[(data.gps[:, 0] >= t0) & (data.gps[:, 0] <= t1)]
+    if len(g):
+        true_at = np.column_stack([np.interp(g[:, 0], data.t, data.truth[:, i]) for i in range(3)])
+        out["gps_rms_horiz_err_m"] = float(np.sqrt(np.mean(np.sum((g[:, 1:3] - true_at[:, :2]) ** 2, axis=1))))
+        out["gps_rms_vert_err_m"] = float(np.sqrt(np.mean((g[:, 3] - true_at[:, 2]) ** 2)))
+    b = data.baro[(data.baro[:, 0] >= t0) & (data.baro[:, 0] <= t1)]
+    if len(b):
+        out["baro_rms_err_m"] = float(np.sqrt(np.mean((b[:, 1] - np.interp(b[:, 0], data.t, data.truth[:, 2])) ** 2)))
+    return out
+
+
+def tracking_metrics(data: Any, tau_max: float) -> dict:
+    """Tracking metrics over the tracking window: TRUE position against the reference path;
+    tau_max (N m): the servo torque limit a saturated command reaches."""
+    t0, t1 = data.tracking
+    m = (data.t >= t0) & (data.t <= t1)
+    armed = data.phase != Phase.DISARMED.value
+    servo_sat = np.any(np.abs(data.command[armed, :2]) >= tau_max * (1 - 1e-9), axis=1)
+    out = {"servo_sat_fraction": float(servo_sat.mean()) if servo_sat.size else 0.0,
+           "tracking_window_s": [float(t0), float(t1)],
+           "landed_and_disarmed": bool(data.phase[-1] == Phase.DISARMED.value)}
+    if not m.any():  # the flight ended before its tracking window
+        return {**out, "rms_pos_err_m": None, "max_pos_err_m": None, "rms_alt_err_m": None,
+                "rms_att_err_deg": None}
+    err = np.linalg.norm(data.truth[m, :3] - data.reference[m, :3], axis=1)
+    att = attitude_error_deg(data.truth[m, 3:6], data.q_ref[m, 3:6])
+    return {
+        "rms_pos_err_m": float(np.sqrt(np.mean(err**2))),
+        "max_pos_err_m": float(err.max()),
+        "rms_alt_err_m": float(np.sqrt(np.mean((data.truth[m, 2] - data.reference[m, 2]) ** 2))),
+        "rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
+        **out,
+    }
+
+
+def run_metrics(data: Any, airframe: Airframe, *, scenario: str, seed: int, estimator: str, feedforward: bool,
+                dt: float, wall_time_s: float, sensor_preset: str, mode: str | None = None) -> dict:
+    """The summary of one run (metrics.json): what was flown, its sim and wall time, the
+    tracking metrics against the plant's airframe, and for EKF flights the sensor preset and
+    the estimation metrics. dt: the controller period (s), the last row's length; mode: set
+    for a split flight."""
+    sim_time = data.t[-1] + dt
+    out: dict[str, Any] = {"scenario": scenario, "seed": seed, "estimator": estimator}
+    if mode is not None:
+        out["mode"] = mode
+    out.update({"feedforward": feedforward, "sim_time_s": float(sim_time), "wall_time_s": wall_time_s,
+                "rtf": float(sim_time / wall_time_s)})
+    out.update(tracking_metrics(data, airframe.servo.tau_max))
+    if estimator == "ekf":
+        out["sensor_preset"] = sensor_preset
+        out.update(estimation_metrics(data))
+    return out

@@ -143,10 +143,22 @@ def python_prose(source: str) -> str:
     return "\n".join(prose)
 
 
+MOVES_DOC, MOVES_HEADING = "docs/layout.md", "## What moved"
+
+
+def without_old_paths(text: str) -> str:
+    """docs/layout.md's table of moves names the paths as they were: its first column is history,
+    not a citation (blanked, line numbers kept); every other cell is checked."""
+    head, sep, moves = text.partition(MOVES_HEADING)
+    rows = [re.sub(r"^\|[^|]*\|", "| |", line) if line.startswith("|") else line for line in moves.split("\n")]
+    return head + sep + "\n".join(rows)
+
+
 def cited_texts() -> dict[str, str]:
     """Relative file name -> the text of it whose citations must hold (line numbers kept)."""
     texts = {p.relative_to(ROOT).as_posix(): p.read_text()
              for p in itertools.chain([ROOT / "README.md"], sorted((ROOT / "docs").glob("*.md")))}
+    texts[MOVES_DOC] = without_old_paths(texts[MOVES_DOC])
     for pkg in PACKAGES:
         for p in sorted((ROOT / pkg).rglob("*.py")):
             if "__pycache__" not in p.parts:

@@ -11,9 +11,12 @@ import types
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
-C = TypeVar("C")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+C = TypeVar("C", bound="DataclassInstance")
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,7 @@ class ConfigFlags(Generic[C]):
     @classmethod
     def every(cls, config: type[C], flag: Flag = Flag()) -> ConfigFlags[C]:
         """A flag for every field, all described alike."""
-        return cls(config, {f.name: flag for f in dataclasses.fields(config)})  # type: ignore[arg-type]
+        return cls(config, {f.name: flag for f in dataclasses.fields(config)})
 
     def _spec(self, field: str) -> tuple[str, str, type, Any]:
         """(option, dest, value type, the field's default)."""
@@ -68,13 +71,13 @@ class ConfigFlags(Generic[C]):
             _, dest, kind, default = self._spec(field)
             value = getattr(args, dest)
             changes[field] = (not value if default else value) if kind is bool else value
-        return dataclasses.replace(base if base is not None else self.config(), **changes)  # type: ignore[type-var]
+        return dataclasses.replace(base if base is not None else self.config(), **changes)
 
     def argv(self, config: C) -> list[str]:
         """The flags that give ``config``; ValueError if it differs from the defaults in a field
         that has no flag (the other program could not be told)."""
         default = self.config()
-        lost = [f.name for f in dataclasses.fields(config)  # type: ignore[arg-type]
+        lost = [f.name for f in dataclasses.fields(config)
                 if f.name not in self.flags and getattr(config, f.name) != getattr(default, f.name)]
         if lost:
             raise ValueError(f"{self.config.__name__}: no command-line flag for {', '.join(lost)}")

@@ -17,6 +17,7 @@ from __future__ import annotations
 import struct
 from collections import namedtuple
 from operator import itemgetter
+from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -52,11 +53,15 @@ class FastMessage(tuple):
     def get_srcComponent(self) -> int:
         return self[-1]
 
+    if TYPE_CHECKING:
+        def __getattr__(self, name: str) -> Any:
+            """The fields: those of the pymavlink message (each subclass is a namedtuple of them)."""
+
 
 class Layout:
     """One message's wire layout, from its pymavlink class."""
 
-    def __init__(self, cls):
+    def __init__(self, cls: type[mavlink.MAVLink_message]):
         self.msg_id, self.crc_extra = cls.id, bytes((cls.crc_extra,))
         self.struct, self.size = cls.unpacker, cls.unpacker.size
         n = len(cls.fieldnames)
@@ -69,7 +74,8 @@ class Layout:
         self._from_wire = itemgetter(*start)
         self._plan = [(cls.fieldnames.index(f), cls.lengths[j]) for j, f in enumerate(cls.ordered_fieldnames)]
         self._fields = list(zip(start, wire_len, chars, strict=True))
-        base = namedtuple(cls.msgname.lower(), [*cls.fieldnames, "src_system", "src_component"])
+        # one class per pymavlink message class, named after it (mypy wants a literal name)
+        base = namedtuple(cls.msgname.lower(), [*cls.fieldnames, "src_system", "src_component"])  # type: ignore[misc]
         self.type = type(cls.__name__.replace("MAVLink_", "Fast_"), (FastMessage, base),
                          {"__slots__": (), "msg_id": cls.id, "msgname": cls.msgname})
 
@@ -78,7 +84,7 @@ class Layout:
         arrays as bytes)."""
         if self._simple:
             return self.struct.pack(*self._to_wire(fields))
-        flat = []
+        flat: list[Any] = []
         for i, L in self._plan:
             if L == 1:
                 flat.append(fields[i])
@@ -93,7 +99,7 @@ class Layout:
         t = self.struct.unpack(payload)
         if self._simple:
             return tuple.__new__(self.type, (*self._from_wire(t), src_system, src_component))
-        out = []
+        out: list[Any] = []
         for s, L, char in self._fields:
             v = t[s]
             if char:  # pymavlink: strip trailing NULs, then cut at the first NUL, ascii
@@ -133,10 +139,10 @@ class FastMAVLink(mavlink.MAVLink):
     to it). Fast-decoded frames skip pymavlink's per-link counters (packets received, loss).
     Returns a list (pymavlink: None when empty)."""
 
-    def parse_buffer(self, buf: bytes) -> list:
+    def parse_buffer(self, buf: bytes) -> list[mavlink.MAVLink_message | FastMessage]:
         if self.buf_len() or self.signing.secret_key is not None:
             return super().parse_buffer(buf) or []
-        out = []
+        out: list[mavlink.MAVLink_message | FastMessage] = []
         pos, n = 0, len(buf)
         layouts = LAYOUTS
         while pos < n:

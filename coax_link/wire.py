@@ -26,13 +26,17 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pymavlink.dialects.v20 import common as mavlink
 
 from coax_link import fastcodec
 from coax_model import frames
+from coax_model.airframe import Airframe
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, BatterySample, GpsSample, ImuSample, MagSample, ServoSample, TruthSample
 
@@ -82,6 +86,9 @@ UNKNOWN = -1  # BATTERY_STATUS current_battery, current_consumed, energy_consume
 
 _INT16 = (-32768, 32767)
 
+# A parsed message: pymavlink's, or a fastcodec.FastMessage (same fields) from new_mavlink(fast=True).
+Message: TypeAlias = mavlink.MAVLink_message | fastcodec.FastMessage
+
 
 class WireError(ValueError):
     """A message the simulator link must reject (e.g. NaN actuator controls)."""
@@ -99,7 +106,7 @@ def new_mavlink(src_system: int, src_component: int, fast: bool = False) -> mavl
     return mav
 
 
-def pack(mav: mavlink.MAVLink, msg) -> bytes:
+def pack(mav: mavlink.MAVLink, msg: mavlink.MAVLink_message) -> bytes:
     """The bytes of ``msg`` from ``mav`` (sequence number advanced as ``MAVLink.send`` does)."""
     buf = msg.pack(mav)
     mav.seq = (mav.seq + 1) & 255
@@ -127,7 +134,7 @@ _F32x7 = struct.Struct("<7f")
 _F32x12 = struct.Struct("<12f")
 
 
-def _f32s(st: struct.Struct, *v: float) -> tuple:
+def _f32s(st: struct.Struct, *v: float) -> tuple[float, ...]:
     """Floats rounded to float32 (round to nearest even, as packing does); beyond float32's
     range they become +-inf (struct would raise)."""
     try:
@@ -137,7 +144,7 @@ def _f32s(st: struct.Struct, *v: float) -> tuple:
             return tuple(np.array(v, dtype=np.float64).astype(np.float32).tolist())
 
 
-def _f32_array(v) -> np.ndarray:
+def _f32_array(v: ArrayLike) -> np.ndarray:
     return np.asarray(v, dtype=np.float64).astype(np.float32).astype(np.float64)
 
 
@@ -178,7 +185,7 @@ def _hil_sensor_fields(imu: ImuSample, mag: MagSample | None, baro: BaroSample |
     return (usec, *v[:10], 0.0, v[10], v[11], fields, 0)
 
 
-def decode_hil_sensor(msg) -> list:
+def decode_hil_sensor(msg: Message) -> list:
     """The samples of one HIL_SENSOR in SensorSuite order: ImuSample, then BaroSample and
     MagSample if their whole groups are set (a partial group is ignored, as PX4 does)."""
     t = _t(msg.time_usec)
@@ -232,7 +239,7 @@ def _hil_gps_fields(s: GpsSample) -> tuple:
             min(int(s.satellites), 255), 0, 0)
 
 
-def decode_hil_gps(msg) -> GpsSample:
+def decode_hil_gps(msg: Message) -> GpsSample:
     def m(u16: int) -> float:
         return math.nan if u16 == GPS_UNKNOWN_U16 else u16 / 100.0
     return GpsSample(_t(msg.time_usec), msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0,
@@ -259,7 +266,7 @@ def _servo_fields(s: ServoSample) -> tuple:
     return (_SERVO_NAME, time_usec(s.t), x, y, 0.0)
 
 
-def decode_servo(msg) -> ServoSample | None:
+def decode_servo(msg: Message) -> ServoSample | None:
     """The encoder sample of a DEBUG_VECT "SERVO_ENC"; None for any other DEBUG_VECT."""
     if msg.name != SERVO_ENCODER_NAME:
         return None
@@ -302,7 +309,7 @@ def _battery_fields(s: BatterySample) -> tuple:
             _known(s.remaining, 100.0, 100), 0, 0, [0, 0, 0, 0], 0, 0)
 
 
-def decode_battery(msg, step_usec: int) -> BatterySample:
+def decode_battery(msg: Message, step_usec: int) -> BatterySample:
     """The BatterySample of a BATTERY_STATUS sent in the step of ``step_usec`` (the message
     has no time of its own); unknown fields become NaN."""
     def known(x: int, scale: float) -> float:
@@ -322,7 +329,7 @@ SAMPLE_ORDER = (ImuSample, ServoSample, BaroSample, MagSample, GpsSample, Batter
 _RANK = {cls: i for i, cls in enumerate(SAMPLE_ORDER)}
 
 
-def encode_step(samples: list) -> list:
+def encode_step(samples: list) -> list[mavlink.MAVLink_message]:
     """The messages of one sensor tick's samples (``SimulatorCore.sensor_step``'s list), in wire
     order: HIL_GPS (if a fix is due), DEBUG_VECT SERVO_ENC (if due), BATTERY_STATUS (if due),
     then HIL_SENSOR id 0, which closes the step. The tick must have an ImuSample (the IMU sets
@@ -369,7 +376,7 @@ def _step_fields(samples: list) -> list[tuple[int, tuple]]:
             + [(MSG_HIL_SENSOR, _hil_sensor_fields(imu, mag, baro))])
 
 
-def decode_message(msg, step_usec: int | None = None) -> list:
+def decode_message(msg: Message, step_usec: int | None = None) -> list:
     """Sensor samples carried by one message ([] for a message that carries none); a
     BATTERY_STATUS needs the ``step_usec`` of its step.
 
@@ -395,7 +402,7 @@ def sort_samples(samples: list) -> list:
     return sorted(samples, key=lambda s: _RANK[type(s)])
 
 
-def decode_step(msgs: list) -> list:
+def decode_step(msgs: Sequence[Message]) -> list:
     """All sensor samples of one step's messages (closed by its HIL_SENSOR), in SimulatorCore
     order (so a flight stack fed from the wire handles them in the same order as in process)."""
     usec = next((m.time_usec for m in msgs if m.get_msgId() == MSG_HIL_SENSOR), None)
@@ -410,11 +417,11 @@ class StepAssembler:
     returns the step's samples (SimulatorCore order) when the closing HIL_SENSOR id 0 arrives,
     else None. Other messages are ignored (handle HIL_STATE_QUATERNION, COMMAND_ACK ... yourself)."""
 
-    def __init__(self):
-        self._pending: list = []  # the step's messages before its HIL_SENSOR
-        self.time_usec: int | None = None  # of the last closed step: stamp the reply with it
+    def __init__(self) -> None:
+        self._pending: list[Message] = []  # the step's messages before its HIL_SENSOR
+        self.time_usec = -1  # of the last closed step (-1: none yet): stamp the reply with it
 
-    def feed(self, msg) -> list | None:
+    def feed(self, msg: Message) -> list | None:
         mid = msg.get_msgId()
         if mid == MSG_HIL_SENSOR:
             if msg.id != 0:  # HIL_SENSOR's own ``id`` field: the sensor instance
@@ -430,7 +437,7 @@ class StepAssembler:
         return None
 
 
-def quantize_sample(s):
+def quantize_sample(s: object) -> object:
     """One sample as it arrives on the other side of the wire."""
     if isinstance(s, ImuSample):
         return quantize_imu(s)
@@ -467,7 +474,7 @@ class GroundTruth:
     acc_frd: np.ndarray  # body CoM acceleration in body FRD, m/s^2 (gravity not included)
 
 
-def _quat_wxyz(m) -> list[float]:
+def _quat_wxyz(m: list[list[float]]) -> list[float]:
     """frames.quat_from_R on a nested-list 3x3 rotation, in scalar math (w >= 0)."""
     tr = m[0][0] + m[1][1] + m[2][2]
     if tr > 0.0:
@@ -486,7 +493,8 @@ def _quat_wxyz(m) -> list[float]:
     return q if q[0] >= 0.0 else [-x for x in q]
 
 
-def _truth_scalars(truth: TruthSample, home: Home) -> tuple:
+def _truth_scalars(truth: TruthSample, home: Home
+                   ) -> tuple[list[float], list[float], float, float, float, list[float], list[float]]:
     """(quat[4], rates[3], lat, lon, alt, vel_ned[3], acc_frd[3]) as Python floats: the maps of
     coax_model.frames (ENU -> NED, FLU -> FRD, R_ned_frd_from_R_wb, quat_from_R), written out
     on scalars because this runs every sensor step (tests/sitl/ checks them against frames)."""
@@ -535,7 +543,7 @@ def _ground_truth_fields(gt: GroundTruth | TruthSample, home: Home) -> tuple:
             int(round(alt * 1000.0)), i[0], i[1], i[2], speed, speed, i[3], i[4], i[5])
 
 
-def decode_ground_truth(msg) -> GroundTruth:
+def decode_ground_truth(msg: Message) -> GroundTruth:
     return GroundTruth(_t(msg.time_usec), np.array(msg.attitude_quaternion, dtype=float),
                        np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed]), msg.lat / 1e7,
                        msg.lon / 1e7, msg.alt / 1000.0, np.array([msg.vx, msg.vy, msg.vz]) / 100.0,
@@ -555,7 +563,7 @@ class ActuatorScaling:
     tau_max: float  # N m (servo.tau_max)
 
     @classmethod
-    def from_airframe(cls, airframe) -> ActuatorScaling:
+    def from_airframe(cls, airframe: Airframe) -> ActuatorScaling:
         return cls(float(airframe.rotor.w_max), float(airframe.servo.tau_max))
 
 
@@ -573,7 +581,7 @@ class ActuatorCommand:
         return _t(self.time_usec)
 
 
-def _fractions(cmd, scaling: ActuatorScaling, armed: bool) -> tuple:
+def _fractions(cmd: Iterable[float], scaling: ActuatorScaling, armed: bool) -> tuple[float, ...]:
     """controls[0..3] of a command: w1/w_max, w2/w_max, tau_p/tau_max, tau_r/tau_max as float32
     (not clipped: the simulator clips and counts); all 0 while disarmed (as PX4)."""
     if not armed:
@@ -582,7 +590,7 @@ def _fractions(cmd, scaling: ActuatorScaling, armed: bool) -> tuple:
     return _f32s(_F32x4, w1 / scaling.w_max, w2 / scaling.w_max, tp / scaling.tau_max, tr / scaling.tau_max)
 
 
-def _command(c, scaling: ActuatorScaling, time_usec: int = 0) -> tuple[np.ndarray, int]:
+def _command(c: Sequence[float], scaling: ActuatorScaling, time_usec: int = 0) -> tuple[np.ndarray, int]:
     """(command, clipped) from controls[0..3]: rotor fractions clipped to [0, 1], torque
     fractions to [-1, 1] (each clip counted; +-inf clips too). NaN raises WireError."""
     r1, r2, tp, tr = c[0], c[1], c[2], c[3]
@@ -601,7 +609,7 @@ def _command(c, scaling: ActuatorScaling, time_usec: int = 0) -> tuple[np.ndarra
     return np.array([tp * scaling.tau_max, tr * scaling.tau_max, r1 * scaling.w_max, r2 * scaling.w_max]), clipped
 
 
-def encode_actuator_controls(t_usec: int, cmd, scaling: ActuatorScaling, armed: bool,
+def encode_actuator_controls(t_usec: int, cmd: Iterable[float], scaling: ActuatorScaling, armed: bool,
                              lockstep: bool = True) -> mavlink.MAVLink_hil_actuator_controls_message:
     """HIL_ACTUATOR_CONTROLS from a command [tau_p, tau_r, w1, w2]: controls[0..3] as
     ``_fractions``, the rest 0. mode = 1 | 128 if armed; flags = 1 (lockstep). ``t_usec`` = the
@@ -609,8 +617,8 @@ def encode_actuator_controls(t_usec: int, cmd, scaling: ActuatorScaling, armed: 
     return mavlink.MAVLink_hil_actuator_controls_message(*_actuator_fields(t_usec, cmd, scaling, armed, lockstep))
 
 
-def actuator_controls_frame(mav: mavlink.MAVLink, t_usec: int, cmd, scaling: ActuatorScaling, armed: bool,
-                            lockstep: bool = True) -> bytes:
+def actuator_controls_frame(mav: mavlink.MAVLink, t_usec: int, cmd: Iterable[float], scaling: ActuatorScaling,
+                            armed: bool, lockstep: bool = True) -> bytes:
     """``pack(mav, encode_actuator_controls(...))`` without the message object (fastcodec)."""
     return fastcodec.pack(mav, MSG_HIL_ACTUATOR_CONTROLS, _actuator_fields(t_usec, cmd, scaling, armed, lockstep))
 
@@ -618,12 +626,12 @@ def actuator_controls_frame(mav: mavlink.MAVLink, t_usec: int, cmd, scaling: Act
 _ZERO_CONTROLS = (0.0,) * (N_CONTROLS - 4)
 
 
-def _actuator_fields(t_usec: int, cmd, scaling: ActuatorScaling, armed: bool, lockstep: bool) -> tuple:
+def _actuator_fields(t_usec: int, cmd: Iterable[float], scaling: ActuatorScaling, armed: bool, lockstep: bool) -> tuple:
     controls = [*_fractions(cmd, scaling, armed), *_ZERO_CONTROLS]
     return (int(t_usec), controls, MODE_CUSTOM | (MODE_ARMED if armed else 0), FLAG_LOCKSTEP if lockstep else 0)
 
 
-def decode_actuator_controls(msg, scaling: ActuatorScaling) -> ActuatorCommand:
+def decode_actuator_controls(msg: Message, scaling: ActuatorScaling) -> ActuatorCommand:
     """The command of a HIL_ACTUATOR_CONTROLS (see ``_command``); a NaN in controls[0..3]
     raises WireError (the caller logs it and keeps its previous command); controls[4..15]
     are ignored."""
@@ -632,7 +640,7 @@ def decode_actuator_controls(msg, scaling: ActuatorScaling) -> ActuatorCommand:
                            clipped)
 
 
-def quantize_command(cmd, scaling: ActuatorScaling, armed: bool = True,
+def quantize_command(cmd: Iterable[float], scaling: ActuatorScaling, armed: bool = True,
                      sim_scaling: ActuatorScaling | None = None) -> np.ndarray:
     """[tau_p, tau_r, w1, w2] as the simulator applies it after the wire (float32 fractions,
     clipped), without building a message: use it in process for bit-identity with a split run.
@@ -661,5 +669,6 @@ def encode_set_message_interval(msg_id: int, interval_us: float, target_system: 
                                                 float(msg_id), float(interval_us), 0, 0, 0, 0, 0)
 
 
-def encode_command_ack(command: int, result: int, target_system: int = 0, target_component: int = 0):
+def encode_command_ack(command: int, result: int, target_system: int = 0, target_component: int = 0
+                       ) -> mavlink.MAVLink_command_ack_message:
     return mavlink.MAVLink_command_ack_message(command, result, 0, 0, target_system, target_component)

@@ -47,7 +47,7 @@ def derive():
     q = sp.Matrix(sp.symbols("x y z phi theta psi theta_p theta_r"))
     qd = sp.Matrix(sp.symbols("x_d y_d z_d phi_d theta_d psi_d theta_p_d theta_r_d"))
     u = sp.Matrix(sp.symbols("tau_p tau_r w1 w2"))
-    p = dict(zip(PARAM_NAMES, sp.symbols(PARAM_NAMES, real=True)))
+    p = dict(zip(PARAM_NAMES, sp.symbols(PARAM_NAMES, real=True), strict=True))
     x, y, z, phi, th, psi, thp, thr = q
     phd, thd, psd, thpd, thrd = qd[3:]
 

@@ -13,11 +13,11 @@ Quaternions are [w, x, y, z] (MAVLink order), rotating body vectors into the loc
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
 import pymap3d
+from numpy.typing import ArrayLike
 
 from coax_model.jit import jit
 
@@ -87,17 +87,17 @@ def quat_from_R(R: np.ndarray) -> np.ndarray:
     tr = np.trace(R)
     if tr > 0:
         s = 2.0 * np.sqrt(1.0 + tr)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+        wxyz = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
     else:
         i = int(np.argmax(np.diag(R)))
         j, k = (i + 1) % 3, (i + 2) % 3
         s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = [0.0] * 4
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    q = np.array(q)
+        wxyz = [0.0] * 4
+        wxyz[0] = (R[k, j] - R[j, k]) / s
+        wxyz[1 + i] = 0.25 * s
+        wxyz[1 + j] = (R[j, i] + R[i, j]) / s
+        wxyz[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.array(wxyz)
     return q if q[0] >= 0 else -q
 
 
@@ -138,8 +138,9 @@ def ned_to_geodetic(ned: np.ndarray, home: Home) -> tuple[float, float, float]:
     return float(lat), float(lon), float(alt)
 
 
-def geodetic_to_ned(lat_deg: float, lon_deg: float, alt_m: float, home: Home) -> np.ndarray:
-    """NED position (m) about home of a geodetic point (WGS84, pymap3d)."""
+def geodetic_to_ned(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike, home: Home) -> np.ndarray:
+    """NED position (m) about home of a geodetic point (WGS84, pymap3d); arrays of points give
+    (3, n)."""
     return np.array(pymap3d.geodetic2ned(lat_deg, lon_deg, alt_m, home.lat_deg, home.lon_deg, home.alt_m))
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import TypeVar
+from typing import TypeVar, cast
 
 F = TypeVar("F", bound=Callable)
 
@@ -15,4 +15,4 @@ else:
     from numba import njit
 
     def jit(f: F) -> F:
-        return njit(cache=True, fastmath=False)(f)
+        return cast(F, njit(cache=True, fastmath=False)(f))  # a numba Dispatcher is called as f is

@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 from autopilot.mavlink.messages import API_BASE_PORT, API_LOCAL_BASE_PORT, GCS_BASE_PORT, GCS_LOCAL_BASE_PORT
-
 from coax_sim.split import _stop
 
 READY_TIMEOUT_S = 60.0
@@ -76,7 +75,7 @@ class Pair:
         self.procs.append(proc)
         return proc
 
-    def __enter__(self) -> "Pair":
+    def __enter__(self) -> Pair:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         try:
             sim = self._start(self.sim_cmd, self.out_dir / "sitl.log")

@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.logger.flight_ulog import LoggedFlight, read_flight
-
 from coax_sim import plots
 from coax_sim.metrics import estimation_metrics, tracking_metrics
 

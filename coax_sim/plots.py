@@ -7,8 +7,9 @@ in deg. Every time-axis panel spans the flight, t[0] to t[-1].
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
 
 import matplotlib
 
@@ -99,7 +100,7 @@ def trajectory_3d(data: Any, limits: Limits) -> Figure:
 
 def _against_reference(data: Any, cols: range, ref: np.ndarray, labels, title: str, scale=1.0) -> Figure:
     fig, axs = _panels(data, 3, title)
-    for ax, i, r, label in zip(axs, cols, ref.T, labels):
+    for ax, i, r, label in zip(axs, cols, ref.T, labels, strict=False):
         _line(ax, data.t, scale * r, label="reference", **REF)
         _line(ax, data.t, scale * data.truth[:, i], label="truth", **TRUTH)
         if has_sensors(data):
@@ -119,7 +120,8 @@ def attitude(data: Any, limits: Limits) -> Figure:
 
 def controls(data: Any, limits: Limits) -> Figure:
     fig, axs = _panels(data, 4, "Control signals (commanded, and as the plant applied them)", 1.8)
-    for ax, i, name, unit in zip(axs, range(4), ("tau_p", "tau_r", "w1", "w2"), ("N m", "N m", "rad/s", "rad/s")):
+    names, units = ("tau_p", "tau_r", "w1", "w2"), ("N m", "N m", "rad/s", "rad/s")
+    for ax, i, name, unit in zip(axs, range(4), names, units, strict=False):
         _line(ax, data.t, data.command[:, i], label="commanded", color="C0", lw=0.8)
         _line(ax, data.t, data.applied[:, i], label="applied", color="C3", lw=0.8, ls="--")
         lo, hi = (-limits.tau_max, limits.tau_max) if i < 2 else (0.0, limits.w_max)
@@ -149,7 +151,8 @@ def body_rates_frd(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
 def imu(data: Any, limits: Limits) -> Figure:
     fig, axs = _panels(data, 6, "Raw IMU (FRD) against the EKF's estimate", 1.5)
     t_imu = data.imu[:, 0]
-    est, tru = body_rates_frd(data.estimate[:, :8], data.estimate[:, 8:]), body_rates_frd(data.truth[:, :8], data.truth[:, 8:])
+    est = body_rates_frd(data.estimate[:, :8], data.estimate[:, 8:])
+    tru = body_rates_frd(data.truth[:, :8], data.truth[:, 8:])
     for k, axis in enumerate("xyz"):
         ax = axs[k]
         _line(ax, t_imu, np.degrees(data.imu[:, 4 + k]), label="gyro (raw)", **RAW)
@@ -195,7 +198,7 @@ def estimation_error(data: Any, limits: Limits) -> Figure:
     d[:, 5] = (d[:, 5] + np.pi) % (2 * np.pi) - np.pi
     groups = ((0, "position [m]", 1.0, "xyz"), (8, "velocity [m/s]", 1.0, ("vx", "vy", "vz")),
               (3, "attitude [deg]", np.degrees(1.0), ("roll", "pitch", "yaw")))
-    for ax, (i, ylabel, scale, names) in zip(axs, groups):
+    for ax, (i, ylabel, scale, names) in zip(axs, groups, strict=False):
         for k, name in enumerate(names):
             _line(ax, data.t, scale * d[:, i + k], lw=0.9, label=name)
         ax.set_ylabel(ylabel)

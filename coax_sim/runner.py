@@ -7,19 +7,19 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
 from autopilot.commander.arming import Phase
 from autopilot.flight.control.design import ControllerConfig
-from autopilot.logger.flight_log import SensorLog
 from autopilot.flight.stack import ESTIMATORS, FlightStack
+from autopilot.logger.flight_log import SensorLog
+from coax_link.wire import ActuatorScaling, quantize_command, quantize_samples
+from coax_model.airframe import Airframe
 from coax_sim.metrics import run_metrics
 from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
-from coax_model.airframe import Airframe
-from coax_link.wire import ActuatorScaling, quantize_command, quantize_samples
 from sitl.core import SimulatorCore
 
 

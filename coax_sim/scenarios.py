@@ -6,11 +6,12 @@ process both use it (until missions arrive from a ground station).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
+from autopilot.flight.stack import FlightStack
 from autopilot.flight.trajectories import Helix, Hover, Square, Takeoff, Trajectory
 
 SCENARIOS = ("takeoff", "hover", "helix", "square")
@@ -73,14 +74,13 @@ class ScenarioDriver:
     """Runs a script's events on a flight stack at their times: arm (retried until the
     preflight check passes), take off, follow each leg, land."""
 
-    def __init__(self, stack, script: Script):
+    def __init__(self, stack: FlightStack, script: Script):
         self.script = script
         tk = script.takeoff
         self._events: list[tuple[float, Callable[[float], bool | None]]] = [
             (0.0, lambda t: stack.arm(t)[0]),
             (tk.t0, lambda t: stack.takeoff(t, tk.height, tk.climb_speed, tk.yaw))]
-        self._events += [(t_from, lambda t, t_from=t_from, tr=tr: stack.follow(t_from, tr))
-                         for t_from, tr in script.legs]
+        self._events += [(t_from, _follow(stack, t_from, tr)) for t_from, tr in script.legs]
         self._events += [(script.t_land, lambda t: stack.land(t) or None)]
 
     @property
@@ -93,3 +93,8 @@ class ScenarioDriver:
             if self._events[0][1](t) is False:
                 break
             self._events.pop(0)
+
+
+def _follow(stack: FlightStack, t_from: float, traj: Trajectory) -> Callable[[float], None]:
+    """The event that makes the stack fly traj from t_from (s) on, whenever it runs."""
+    return lambda t: stack.follow(t_from, traj)

@@ -17,15 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from coax_sim.scenarios import ScenarioParams
-from coax_model.airframe import load_airframe
-
 from autopilot.commander.arming import Phase
 from autopilot.logger.flight_ulog import write_flight
-
+from coax_model.airframe import load_airframe
 from coax_sim.launcher import Pair
 from coax_sim.metrics import estimation_metrics, tracking_metrics
 from coax_sim.runner import FlightData
+from coax_sim.scenarios import ScenarioParams
 from coax_sim.split import merge_logs
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",

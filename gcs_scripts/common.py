@@ -27,8 +27,9 @@ import os
 import sys
 import time
 import traceback
+from collections.abc import AsyncIterator, Awaitable, Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, AsyncIterator, Awaitable, Callable, NoReturn, Sequence
+from typing import Any, NoReturn
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkError
 from mavsdk.asyncio.plugins.action import ActionAsync
@@ -237,7 +238,7 @@ class Drone:
         """Until new telemetry arrives, or POLL_WALL_S wall seconds."""
         try:
             await asyncio.wait_for(self._update.wait(), POLL_WALL_S)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             pass
 
     async def _print_progress(self) -> None:
@@ -309,7 +310,7 @@ async def connect(url: str, wall_s: float = CONNECT_WALL_S) -> Drone:
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
         await asyncio.wait_for(mavsdk.add_any_connection(url), wall_s)
-    except asyncio.TimeoutError:
+    except TimeoutError:
         raise DeadlineError(f"opening {url} took more than {wall_s:g} s wall") from None
     print(f"[{format_time(None)}] waiting for an autopilot on {url}", flush=True)
     system = await mavsdk.first_autopilot(timeout_s=wall_s)

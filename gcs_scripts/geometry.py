@@ -6,8 +6,9 @@ horizontal axes), alt in m above home (MAVSDK's relative altitude; NED down = -a
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 
 class Waypoint(NamedTuple):
@@ -70,7 +71,7 @@ def square_corners(side: float, start: Waypoint) -> list[Waypoint]:
 
 def segment_lengths(points: Sequence[Waypoint]) -> list[float]:
     """3-D distances between consecutive points, m."""
-    return [math.dist(a, b) for a, b in zip(points[:-1], points[1:])]
+    return [math.dist(a, b) for a, b in zip(points[:-1], points[1:], strict=False)]
 
 
 def path_length(points: Sequence[Waypoint]) -> float:

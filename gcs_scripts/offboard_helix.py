@@ -47,9 +47,10 @@ def setpoint(path: HelixPath, elapsed: float, duration: float, yaw_deg: float
     else:
         u0, u1 = max(u - du, 0.0), min(u + du, 1.0)  # one-sided at the ends
         a, b = path.point(u0), path.point(u1)
-        vel = tuple((bi - ai) / ((u1 - u0) * duration) for ai, bi in zip(a, b))
+        vel = tuple((bi - ai) / ((u1 - u0) * duration) for ai, bi in zip(a, b, strict=False))
         h = du * duration
-        acc = tuple((bi - 2 * pi + ai) / (h * h) for ai, pi, bi in zip(a, p, b)) if u0 > 0 and u1 < 1 else (0.0,) * 3
+        inside = u0 > 0 and u1 < 1
+        acc = tuple((bi - 2 * pi + ai) / (h * h) for ai, pi, bi in zip(a, p, b, strict=True)) if inside else (0.0,) * 3
     return (PositionNedYaw(north_m=p.north, east_m=p.east, down_m=-p.alt, yaw_deg=yaw_deg),
             VelocityNedYaw(north_m_s=vel[0], east_m_s=vel[1], down_m_s=-vel[2], yaw_deg=yaw_deg),
             AccelerationNed(north_m_s2=acc[0], east_m_s2=acc[1], down_m_s2=-acc[2]))
@@ -58,7 +59,8 @@ def setpoint(path: HelixPath, elapsed: float, duration: float, yaw_deg: float
 async def stream_helix(v: common.Drone, path: HelixPath, speed: float, yaw_deg: float) -> None:
     """Enter Offboard at the path's start, stream it at SETPOINT_HZ, hold the end, leave to Hold."""
     duration = path.length / speed
-    await v.call(v.offboard.set_position_velocity_acceleration_ned(*setpoint(path, 0.0, duration, yaw_deg)), "first setpoint")
+    first = setpoint(path, 0.0, duration, yaw_deg)
+    await v.call(v.offboard.set_position_velocity_acceleration_ned(*first), "first setpoint")
     await v.call(v.offboard.start(), "start Offboard")
     await v.wait_until(lambda: v.state.mode == FlightMode.OFFBOARD, common.CMD_SIM_S, "switch to Offboard",
                        abort=v.airborne_problem)
@@ -66,9 +68,11 @@ async def stream_helix(v: common.Drone, path: HelixPath, speed: float, yaw_deg: 
     in_offboard = v.mode_problem(FlightMode.OFFBOARD)
     t0, period = v.clock.now, 1.0 / SETPOINT_HZ
     while (elapsed := v.clock.now - t0) < duration + SETTLE_S:
-        await v.call(v.offboard.set_position_velocity_acceleration_ned(*setpoint(path, elapsed, duration, yaw_deg)), "setpoint")
+        sp = setpoint(path, elapsed, duration, yaw_deg)
+        await v.call(v.offboard.set_position_velocity_acceleration_ned(*sp), "setpoint")
         tick = next_tick(t0, v.clock.now, period)
-        await v.wait_until(lambda: v.clock.now >= tick, common.CMD_SIM_S, "next setpoint time", abort=in_offboard)
+        await v.wait_until(lambda tick=tick: v.clock.now >= tick, common.CMD_SIM_S, "next setpoint time",
+                           abort=in_offboard)
     await v.call(v.offboard.stop(), "stop Offboard")
     v.log("Offboard done")
 

@@ -144,7 +144,7 @@ class TruthLog:
 
     CHUNK = 4096
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._chunks: list[np.ndarray] = []
         self._row = self.CHUNK
         self.n = 0

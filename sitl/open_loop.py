@@ -41,14 +41,14 @@ def read_inputs(path: str | Path) -> InputTable:
         header = [h.strip() for h in next(reader, [])]
         if header != list(INPUT_COLUMNS):
             raise InputError(f"{path}: header must be '{','.join(INPUT_COLUMNS)}', got '{','.join(header)}'")
-        rows = []
+        rows: list[list[float]] = []
         for lineno, row in enumerate(reader, start=2):
             if not row or all(not c.strip() for c in row):
                 continue
             if len(row) != len(INPUT_COLUMNS):
                 raise InputError(f"{path}: row {lineno}: expected {len(INPUT_COLUMNS)} columns, got {len(row)}")
             vals = []
-            for col, cell in zip(INPUT_COLUMNS, row):
+            for col, cell in zip(INPUT_COLUMNS, row, strict=True):
                 try:
                     v = float(cell)
                 except ValueError:
@@ -95,31 +95,33 @@ def run(plant: Plant, table: InputTable, out: TextIO | None = None) -> np.ndarra
     writer = csv.writer(out) if out is not None else None
     if writer:
         writer.writerow(OUTPUT_COLUMNS)
-
-    def emit(t: float, cmd: np.ndarray) -> None:
-        row = [t, *plant.state[:16], *plant.applied_inputs(cmd), plant.energy()]
-        writer.writerow([repr(float(v)) for v in row])
-
     for k in range(len(table.t) - 1):
         cmd = table.u[k]
         t0, t_end = float(table.t[k]), float(table.t[k + 1])
         n_full = int(math.floor((t_end - t0) / plant.dt + 1e-9))
-        if writer is None and n_full:
-            plant.step(cmd, n_full)
+        if writer is None:
+            if n_full:
+                plant.step(cmd, n_full)
         else:
             for i in range(n_full):
-                emit(t0 + i * plant.dt, cmd)
+                writer.writerow(_output_row(plant, t0 + i * plant.dt, cmd))
                 plant.step(cmd)
         plant.t = t0 + n_full * plant.dt
         rest = t_end - plant.t
         if rest > 1e-12:
             if writer:
-                emit(plant.t, cmd)
+                writer.writerow(_output_row(plant, plant.t, cmd))
             plant.step(cmd, 1, dt=rest)
         plant.t = t_end
     if writer:
-        emit(plant.t, table.u[-2])  # the last row only marks the end time
+        writer.writerow(_output_row(plant, plant.t, table.u[-2]))  # the last row only marks the end time
     return plant.state.copy()
+
+
+def _output_row(plant: Plant, t: float, cmd: np.ndarray) -> list[str]:
+    """The output CSV row at time t (s) of the plant's state under cmd, as exact float reprs."""
+    row = [t, *plant.state[:16], *plant.applied_inputs(cmd), plant.energy()]
+    return [repr(float(v)) for v in row]
 
 
 def open_loop(inputs: str | Path, airframe, options: PlantOptions, x0: str | None = None,

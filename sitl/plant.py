@@ -169,7 +169,7 @@ class Plant:
             float(options.ideal_actuators), r.tau_up, r.tau_down, r.w_max, s.tau_max,
             s.limit_pitch, s.limit_roll, s.stop_stiffness, s.stop_damping,
             float(options.ground), c.stiffness, c.damping, c.friction, c.slip_speed,
-            max(np.linalg.norm(pt) for pt in c.points)]
+            max(float(np.linalg.norm(pt)) for pt in c.points)]
         self._cfg = cfg
         self._legs = np.array(c.points, dtype=float)
         self.state = np.zeros(N_X) if x0 is None else np.array(x0, dtype=float)

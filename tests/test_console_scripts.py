@@ -4,6 +4,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.slow  # starts the console scripts as processes
+
 
 @pytest.mark.parametrize("module, words", [("sitl.cli", "open-loop"), ("autopilot.app.cli", "gains"),
                                            ("coax_sim.cli", "fly")])

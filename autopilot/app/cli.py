@@ -37,13 +37,13 @@ def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from autopilot.app.compose import GcsLoop, build_vehicle
-    from autopilot.app.hil_client import HilClient, ScenarioPilot
+    from autopilot.app.hil_client import HilClient, Pilot, ScenarioPilot
     from autopilot.app.warmup import warm_up
     from autopilot.flight.stack import FlightStack
     from autopilot.logger.flight_log import AutopilotLog, SensorLog
     from autopilot.mavlink.link import GCS
     from autopilot.mavlink.params import ParamStore, default_params_path
-    from autopilot.mavlink.udp import open_links
+    from autopilot.mavlink.udp import UdpEndpoint, open_links
     from coax_link.wire import TCP_BASE_PORT
     from coax_model.frames import Home
     from coax_sim.scenarios import ScenarioDriver, build_script, ground_position
@@ -55,8 +55,9 @@ def _run(args: argparse.Namespace) -> int:
     if proto != "tcp" or not host or not port.isdigit():
         raise ValueError(f"--sim must look like tcp:HOST:PORT, got {sim!r}")
     ctl = CONTROLLER_FLAGS.build(args)
-    endpoints: dict = {}
+    endpoints: dict[int, UdpEndpoint] = {}
     tap = None
+    pilot: Pilot
     if args.scenario:
         stack = FlightStack(af, ctl, estimator=args.estimator)
         script = build_script(args.scenario, ground_position(af), SCENARIO_FLAGS.build(args))

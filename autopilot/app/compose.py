@@ -7,29 +7,34 @@ module runs its streams, and the queued messages are sent. Everything is in sim 
 """
 from __future__ import annotations
 
-from autopilot.flight.battery import BatteryConfig, BatteryEstimator
-from autopilot.flight.control.design import ControllerConfig, design
-from autopilot.flight.stack import FlightStack
-from autopilot.mavlink.link import MavlinkModule
-from autopilot.flight.state_estimate import AidingConfig
-from autopilot.mavlink.params import ParamStore
-from autopilot.parameters import configured, declared
+from collections.abc import Mapping
+
+import numpy as np
+
 from autopilot.commander.commander import Commander
 from autopilot.commander.config import CommanderConfig
 from autopilot.commander.events import Events
+from autopilot.commander.modes import Mode
+from autopilot.flight.battery import BatteryConfig, BatteryEstimator
+from autopilot.flight.control.design import ControllerConfig, design
+from autopilot.flight.stack import FlightStack
+from autopilot.flight.state_estimate import AidingConfig
+from autopilot.mavlink.link import MavlinkModule
+from autopilot.mavlink.params import ParamStore
+from autopilot.mavlink.udp import UdpEndpoint
 from autopilot.navigator.config import NavigatorConfig
 from autopilot.navigator.navigator import Navigator
+from autopilot.parameters import Value, configured, declared
 from coax_link import wire
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
-
 
 CONTROLLER_PARAMS = frozenset(d.name for d in declared(ControllerConfig))  # a change needs a new LQR design
 AIDING_PARAMS = frozenset(d.name for d in declared(AidingConfig))
 BATTERY_PARAMS = frozenset(d.name for d in declared(BatteryConfig))
 
 
-def controller_config(params, base: ControllerConfig = ControllerConfig()) -> ControllerConfig:
+def controller_config(params: Mapping[str, Value], base: ControllerConfig = ControllerConfig()) -> ControllerConfig:
     """The controller as the parameters set it (LQR weights, feedforward, integral)."""
     return configured(base, params)
 
@@ -49,7 +54,7 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
     mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
     module = MavlinkModule(commander, params, mav, battery=battery)
 
-    def check(name: str, candidate) -> str | None:
+    def check(name: str, candidate: Mapping[str, Value]) -> str | None:
         if name not in CONTROLLER_PARAMS:
             return None
         try:
@@ -62,7 +67,7 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
         if stack.estimator is not None:
             stack.estimator.set_fusion(configured(AidingConfig, params))
 
-    def changed(name: str, _value) -> None:
+    def changed(name: str, _value: Value) -> None:
         if name in CONTROLLER_PARAMS:
             stack.controller.redesign(airframe, controller_config(params, base))
         elif name in AIDING_PARAMS:
@@ -73,7 +78,7 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
     commander_params = frozenset(d.name for d in declared(CommanderConfig))
     navigator_params = frozenset(d.name for d in declared(NavigatorConfig))
 
-    def reconfigure(name: str, _value) -> None:
+    def reconfigure(name: str, _value: Value) -> None:
         if name in commander_params:
             commander.config = configured(commander.config, params)
         elif name in navigator_params:
@@ -94,14 +99,14 @@ class GcsLoop:
 
     done = False
 
-    def __init__(self, commander: Commander, module: MavlinkModule, endpoints: dict):
+    def __init__(self, commander: Commander, module: MavlinkModule, endpoints: dict[int, UdpEndpoint]):
         self.commander, self.module, self.endpoints = commander, module, endpoints
 
     @property
-    def mode(self):
+    def mode(self) -> Mode:
         return self.commander.mode
 
-    def step(self, t: float, samples: list):
+    def step(self, t: float, samples: list) -> np.ndarray:
         module = self.module
         for s in samples:
             module.observe(s)

@@ -22,25 +22,27 @@ import gc
 import socket
 import sys
 import time
+from collections.abc import Callable
 from typing import Protocol
+
 import numpy as np
 
+from autopilot.commander.modes import Mode
+from autopilot.flight.stack import FlightStack
+from autopilot.flight.state_estimate import TruthStateSource
+from autopilot.logger.flight_log import AutopilotLog
 from coax_link import wire
-
 from coax_model.frames import Home
 from coax_model.samples import BatterySample, ServoSample
-
-from autopilot.logger.flight_log import AutopilotLog
-from autopilot.flight.stack import FlightStack
 from coax_sim.scenarios import ScenarioDriver
-from autopilot.flight.state_estimate import TruthStateSource
 
 PROGRESS_S = 10.0  # sim seconds between progress lines
 SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
 
 
 class Pilot(Protocol):
-    """What flies the stack each step: a scenario script, or the MAVLink vehicle (gcs_app)."""
+    """What flies the stack each step: a scenario script (``ScenarioPilot``), or the MAVLink
+    vehicle (``autopilot.app.compose.GcsLoop``)."""
 
     def step(self, t: float, samples: list) -> np.ndarray:
         """The command for the period starting at t (s); ``samples`` were handled already."""
@@ -50,14 +52,14 @@ class Pilot(Protocol):
         """The flight is over (the client may stop)."""
 
     @property
-    def mode(self):
-        """The flight mode (``autopilot.commander.modes.Mode``), None without one."""
+    def mode(self) -> Mode | None:
+        """The flight mode, None without one."""
 
 
 class ScenarioPilot:
     """A scenario script (``ScenarioDriver``, or none: stay on the ground) flying the stack."""
 
-    mode = None  # scenarios fly without PX4 modes
+    mode: Mode | None = None  # scenarios fly without PX4 modes
 
     def __init__(self, stack: FlightStack, driver: ScenarioDriver | None):
         self.stack, self.driver = stack, driver
@@ -76,8 +78,8 @@ class HilClient:
     """Connects to the simulator, answers every HIL_SENSOR, reconnects when it goes away."""
 
     def __init__(self, stack: FlightStack, pilot: Pilot, *, host: str, port: int,
-                 instance: int = 0, log: AutopilotLog | None = None, say=print, home: Home = Home(),
-                 sensor_timeout_s: float = SENSOR_TIMEOUT_S):
+                 instance: int = 0, log: AutopilotLog | None = None, say: Callable[..., None] = print,
+                 home: Home = Home(), sensor_timeout_s: float = SENSOR_TIMEOUT_S):
         self.stack, self.pilot = stack, pilot
         self.host, self.port = host, port
         self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID, fast=True)
@@ -110,7 +112,9 @@ class HilClient:
                  f"{self.stack.phase.value}")
         self._next_progress = t + PROGRESS_S
 
-    def _connect(self, deadline_s: float) -> bool:
+    def _connect(self, deadline_s: float) -> socket.socket | None:
+        """Connect (retrying until deadline_s wall seconds from now) and greet the simulator; None
+        if it did not answer in time or the client stops."""
         t_end = time.monotonic() + deadline_s
         while not self.stopping and time.monotonic() < t_end:
             try:
@@ -125,19 +129,20 @@ class HilClient:
                       + wire.pack(self.mav, self._interval))
             if self.steps:
                 self.say(f"autopilot: simulator back at t = {self.last_usec / 1e6:.3f} s", file=sys.stderr)
-            return True
-        return False
+            return s
+        return None
 
     def run(self, connect_deadline_s: float = 30.0, until_done: bool = True) -> bool:
         """Fly until the scenario is done and the vehicle disarmed (or ``stop``). Returns True if
         it ended that way. A simulator that goes away is reconnected (same flight)."""
         gc.freeze()  # the start-up objects (imports, gains, JIT) leave the collector's scans: steadier steps
         while not self.stopping:
-            if self.sock is None and not self._connect(connect_deadline_s):
+            sock = self.sock if self.sock is not None else self._connect(connect_deadline_s)
+            if sock is None:
                 self.say("autopilot: no simulator to connect to", file=sys.stderr)
                 return False
             try:
-                if self._session(until_done):
+                if self._session(sock, until_done):
                     return True
             except TimeoutError:
                 self.say(f"autopilot: sensor timeout at t = {self.last_usec / 1e6:.3f} s (no simulator data for "
@@ -156,11 +161,11 @@ class HilClient:
             self.sock.close()
             self.sock = None
 
-    def _session(self, until_done: bool) -> bool:
+    def _session(self, sock: socket.socket, until_done: bool) -> bool:
         assembler = wire.StepAssembler()
         truth = self.truth
         while not self.stopping:
-            data = self.sock.recv(65536)
+            data = sock.recv(65536)
             if not data:
                 raise ConnectionResetError("simulator closed the link")
             for msg in self.mav.parse_buffer(data) or []:
@@ -169,16 +174,16 @@ class HilClient:
                 samples = assembler.feed(msg)
                 if samples is None:
                     continue
-                self._step(assembler.time_usec, samples)
+                self._step(sock, assembler.time_usec, samples)
                 if until_done and self.pilot.done:
                     return True
         return False
 
-    def _step(self, t_usec: int, samples: list) -> None:
+    def _step(self, sock: socket.socket, t_usec: int, samples: list) -> None:
         t = t_usec / 1e6
         if t_usec <= self.last_usec:  # a step repeated after a reconnection: answer, don't re-handle
-            self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, self.last_cmd, self.scaling,
-                                                           self.stack.arming.armed))
+            sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, self.last_cmd, self.scaling,
+                                                      self.stack.arming.armed))
             return
         self.last_usec = t_usec
         truth = self.truth
@@ -199,7 +204,7 @@ class HilClient:
         armed = self.stack.arming.armed
         if truth is not None:
             truth.torques = cmd[:2].copy()
-        self.sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
+        sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
         if self.log is not None:
             self.log.record(t, self.stack, cmd, self.pilot.mode)
         self.steps += 1

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from autopilot.flight.control.design import ControllerConfig
+from autopilot.flight.stack import FlightStack
+from autopilot.mavlink.telemetry import paper_to_ned
 from coax_model.airframe import Airframe
 from coax_model.environment import earth_field_ned_gauss, isa_pressure_pa
 from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
-
-from autopilot.flight.control.design import ControllerConfig
-from autopilot.flight.stack import FlightStack
-from autopilot.mavlink.telemetry import paper_to_ned
 
 WARMUP_S = 2.0  # sim seconds: past the EKF's alignment, then a few controller steps in flight
 
@@ -26,6 +25,8 @@ WARMUP_S = 2.0  # sim seconds: past the EKF's alignment, then a few controller s
 def warm_up(airframe: Airframe, controller: ControllerConfig = ControllerConfig(), home: Home = Home()) -> None:
     """Run a throwaway EKF flight stack for WARMUP_S on synthetic at-rest samples."""
     stack = FlightStack(airframe, controller, estimator="ekf", home=home)
+    ekf = stack.estimator
+    assert ekf is not None  # estimator="ekf" builds one
     s, g = airframe.sensors, airframe.environment.g
     field = earth_field_ned_gauss(s.mag.declination_deg, s.mag.inclination_deg, s.mag.strength_gauss)
     pressure = isa_pressure_pa(home.alt_m)
@@ -40,7 +41,7 @@ def warm_up(airframe: Airframe, controller: ControllerConfig = ControllerConfig(
             stack.handle(BaroSample(t, pressure, 15.0, home.alt_m))
         if k % 25 == 0:
             stack.handle(GpsSample(t, home.lat_deg, home.lon_deg, home.alt_m, np.zeros(3), 3, 0.5, 0.8, 12))
-        if not armed and stack.estimator.ready:
+        if not armed and ekf.ready:
             armed = stack.arm(t)[0] and stack.takeoff(t, 1.0)
         stack.step(t)
     paper_to_ned(stack.q, stack.qd)  # the telemetry's conversions (compiled kinematics)

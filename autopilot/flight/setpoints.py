@@ -18,7 +18,15 @@ from math import factorial
 import numpy as np
 from numpy.typing import ArrayLike
 
-from autopilot.flight.trajectories import FlatOutput, FlatSamples, Hover, Sampled, Segment, TimeTrajectory, Trajectory
+from autopilot.flight.trajectories import (
+    FlatOutput,
+    FlatOutputSource,
+    FlatSamples,
+    Hover,
+    Sampled,
+    Segment,
+    TimeTrajectory,
+)
 
 BRAKE_MIN_S = 1.0  # shortest stop or turn in place, s
 TURN_RATE = 0.5  # mean yaw rate of a turn in place, rad/s
@@ -103,22 +111,22 @@ def brake_time(ref: FlatOutput, accel: float) -> float:
 class ReferencePlan:
     """The active reference (W z-up, SI) built from a list of legs."""
 
-    def __init__(self, legs: list[tuple[float, Trajectory]] | None = None, dt: float | None = None):
+    def __init__(self, legs: list[tuple[float, FlatOutputSource]] | None = None, dt: float | None = None):
         self.dt = dt
         self._starts: list[float] = []
-        self._legs: list[Trajectory] = []
+        self._legs: list[FlatOutputSource] = []
         self._sampled: list[Sampled | None] = []
         for t_from, traj in legs or []:
             self.append(t_from, traj)
 
-    def append(self, t_from: float, traj: Trajectory) -> None:
+    def append(self, t_from: float, traj: FlatOutputSource) -> None:
         """Add a leg from t_from (s) on; legs must be appended in time order."""
         if self._starts and t_from < self._starts[-1]:
             raise ValueError("legs must be appended in time order")
         self._starts.append(float(t_from))
         self._legs.append(traj)
-        grid = self.dt is not None and isinstance(traj, TimeTrajectory)
-        self._sampled.append(Sampled(traj, self.dt) if grid else None)
+        sampled = Sampled(traj, self.dt) if self.dt is not None and isinstance(traj, TimeTrajectory) else None
+        self._sampled.append(sampled)
 
     def truncate(self, t: float) -> None:
         """Drop the legs that start after t (before a new leg takes over at t)."""
@@ -135,12 +143,12 @@ class ReferencePlan:
         i = self._index(t)
         sampled = self._sampled[i]
         if sampled is not None:
-            k = round(t / self.dt)
+            k = round(t / sampled.dt)
             if abs(sampled.time(k) - t) < 1e-9:  # on the grid (k * dt and k / rate may differ in the last bit)
                 return sampled.at(k)
         return self._legs[i].update(t)
 
-    def replace(self, t: float, traj: Trajectory) -> None:
+    def replace(self, t: float, traj: FlatOutputSource) -> None:
         """Fly traj from t on (it must start at the reference at t)."""
         self.truncate(t)
         self.append(t, traj)
@@ -168,6 +176,7 @@ class ReferencePlan:
         yaw1 = yaw0 if yaw1 is None else yaw0 + (yaw1 - yaw0 + math.pi) % (2 * math.pi) - math.pi
         d = p1 - p0
         length, horiz, vert = float(np.linalg.norm(d)), float(np.linalg.norm(d[:2])), abs(float(d[2]))
+        leg: Blend | Segment
         if length < 1e-6:
             if abs(yaw1 - yaw0) < 1e-9:
                 return t0, p0

@@ -66,8 +66,11 @@ class FlightStack:
     def handle(self, sample) -> None:
         """A sensor sample (``--estimator ekf``). A BatterySample is passed by: the battery
         estimate is the MAVLink module's (``autopilot.flight.battery``), not the estimator's."""
-        if type(sample) is not BatterySample:
-            self.estimator.handle(sample)
+        if type(sample) is BatterySample:
+            return
+        if self.estimator is None:
+            raise RuntimeError("sensor samples need the ekf estimator; this stack flies on the true state")
+        self.estimator.handle(sample)
 
     @property
     def on_ground(self) -> bool:

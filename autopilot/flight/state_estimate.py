@@ -9,20 +9,23 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
+from autopilot.flight.control.design import discretize
+from autopilot.flight.estimator import Ekf, EkfConfig, SensorHealth
+from autopilot.flight.estimator.kernels import GYRO_BIAS, POS, QUAT, VEL
+from autopilot.parameters import param
 from coax_model import frames
 from coax_model.airframe import Airframe
 from coax_model.jit import jit
 from coax_model.kinematics import euler_rate_matrix
 from coax_model.samples import BaroSample, GpsSample, MagSample, ServoSample
 
-from autopilot.flight.control.design import discretize
-from autopilot.flight.estimator import Ekf, EkfConfig, SensorHealth
-from autopilot.flight.estimator.kernels import GYRO_BIAS, POS, QUAT, VEL
-from autopilot.parameters import param
+if TYPE_CHECKING:  # the link's decoded message type; the flight core does not import the link
+    from coax_link.wire import GroundTruth
 
 HINGE_ACCEL_STD = 30.0  # rad/s^2: white angular acceleration the hinge observer allows
 PARAM_GROUP = "Coax Estimator"
@@ -62,7 +65,7 @@ class HingeObserver:
     def __init__(self, dt: float, a: np.ndarray, b: np.ndarray, angle_std: float, accel_std: float):
         H = np.array([[1.0, 0.0]])
         self.F, self.G, self.gain = [], [], []
-        for ai, bi in zip(a, b):
+        for ai, bi in zip(a, b, strict=True):
             Ad, Bd = discretize(np.array([[0.0, 1.0], [ai, 0.0]]), np.array([[0.0], [bi]]), dt)
             W = np.array([[0.5 * dt * dt], [dt]])
             P = solve_discrete_are(Ad.T, H.T, accel_std**2 * (W @ W.T), np.array([[angle_std**2]]))
@@ -76,7 +79,7 @@ class HingeObserver:
         self.t: float | None = None
 
     @classmethod
-    def for_airframe(cls, airframe: Airframe, A: np.ndarray, B: np.ndarray) -> "HingeObserver":
+    def for_airframe(cls, airframe: Airframe, A: np.ndarray, B: np.ndarray) -> HingeObserver:
         """The observer for the airframe's hinge encoders; (A, B): the hover linearization (16
         states, 4 inputs)."""
         s = airframe.sensors.servo
@@ -91,7 +94,7 @@ class HingeObserver:
             x[0, 0], x[1, 0] = s.angles
             x[:, 1] = 0.0
         else:  # x <- F x + G tau, then x += gain (angle - x_angle); scalar: it runs every step
-            for i, ((f00, f01), (f10, f11)), (g0, g1), (k0, k1) in zip((0, 1), self._F, self._G, self._K):
+            for i, ((f00, f01), (f10, f11)), (g0, g1), (k0, k1) in zip((0, 1), self._F, self._G, self._K, strict=True):
                 a, r, tau = x[i, 0], x[i, 1], float(torques[i])
                 a, r = f00 * a + f01 * r + g0 * tau, f10 * a + f11 * r + g1 * tau
                 e = float(s.angles[i]) - a
@@ -136,8 +139,8 @@ class EkfStateSource:
         if not (self.ekf.aligned and self.hinges.t is not None):
             return False
         h = self.ekf.health
-        return all(status.health is SensorHealth.OK for on, status in
-                   ((self.fuse[GpsSample], h.gps), (self.fuse[BaroSample], h.baro), (self.fuse[MagSample], h.mag)) if on)
+        fused = ((self.fuse[GpsSample], h.gps), (self.fuse[BaroSample], h.baro), (self.fuse[MagSample], h.mag))
+        return all(status.health is SensorHealth.OK for on, status in fused if on)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, qd) in the paper's frames (new arrays)."""
@@ -156,7 +159,7 @@ class TruthStateSource:
     def __init__(self, airframe: Airframe, A: np.ndarray, B: np.ndarray, home: frames.Home = frames.Home()):
         self.home = home
         self.hinges = HingeObserver.for_airframe(airframe, A, B)
-        self.ground_truth = None  # wire.GroundTruth, set by the link
+        self.ground_truth: GroundTruth | None = None  # set by the link
         self.torques = np.zeros(2)  # servo torques acting now (set by the link), N m
 
     def handle(self, sample: ServoSample) -> None:
@@ -167,7 +170,10 @@ class TruthStateSource:
         return self.ground_truth is not None and self.hinges.t is not None
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, qd) in the paper's frames (new arrays); call once ``ready``."""
         gt = self.ground_truth
+        if gt is None:
+            raise RuntimeError("no ground truth received yet (state() before ready)")
         q, qd = np.empty(8), np.empty(8)
         q[:3] = frames.ned_to_enu(frames.geodetic_to_ned(gt.lat_deg, gt.lon_deg, gt.alt_m, self.home))
         qd[:3] = frames.ned_to_enu(gt.vel_ned)
@@ -192,7 +198,8 @@ def paper_state_into(x: np.ndarray, gyro_frd: np.ndarray, hinges: np.ndarray, q:
     w, a, b, c = quat[0], quat[1], quat[2], quat[3]
     n = math.sqrt(w * w + a * a + b * b + c * c)
     w, a, b, c = w / n, a / n, b / n, c / n
-    # R_wb = ENU_TO_NED R_ned_frd FLU_TO_FRD: R_wb[0,0] = R[1,0], R_wb[1,0] = R[0,0], R_wb[2,:] = (-R[2,0], R[2,1], R[2,2])
+    # R_wb = ENU_TO_NED R_ned_frd FLU_TO_FRD:
+    # R_wb[0,0] = R[1,0], R_wb[1,0] = R[0,0], R_wb[2,:] = (-R[2,0], R[2,1], R[2,2])
     r00, r10 = 1.0 - 2.0 * (b * b + c * c), 2.0 * (a * b + w * c)
     r20, r21, r22 = 2.0 * (a * c - w * b), 2.0 * (b * c + w * a), 1.0 - 2.0 * (a * a + b * b)
     phi = math.atan2(r21, r22)

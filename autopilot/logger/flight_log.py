@@ -3,6 +3,7 @@ in the paper's frame W, via the frames module), written as npz at the end (the l
 them with the simulator's truth log), and optionally the flight's ULog as it flies."""
 from __future__ import annotations
 
+import os
 import time
 from typing import TYPE_CHECKING
 
@@ -13,8 +14,9 @@ from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample
 
 if TYPE_CHECKING:
+    from autopilot.commander.modes import Mode
     from autopilot.flight.stack import FlightStack
-    from autopilot.logger.flight_ulog import FlightUlog
+    from autopilot.logger.flight_ulog import FlightUlog, SensorSample
 
 
 class Rows:
@@ -52,7 +54,8 @@ class SensorLog:
         self.home, self.delay = home, gps_delay_s
         self.imu, self.gps, self.baro = Rows(7), Rows(7), Rows(2)
 
-    def add(self, s) -> None:
+    def add(self, s: object) -> None:
+        """A raw sensor sample (IMU, GPS and baro are kept; any other is not)."""
         if isinstance(s, ImuSample):
             r = self.imu.next()
             r[0] = s.t
@@ -89,7 +92,7 @@ class AutopilotLog:
         self._rows = Rows(48)
         self._phase: list[str] = []
 
-    def add_sample(self, s) -> None:
+    def add_sample(self, s: SensorSample) -> None:
         """A raw sensor sample, into the rows and the ULog."""
         if self.sensors is not None:
             self.sensors.add(s)
@@ -100,7 +103,7 @@ class AutopilotLog:
     def n(self) -> int:
         return self._rows.n
 
-    def record(self, t: float, stack: FlightStack, cmd: np.ndarray, mode=None) -> None:
+    def record(self, t: float, stack: FlightStack, cmd: np.ndarray, mode: Mode | None = None) -> None:
         r = self._rows.next()
         ref = stack.reference
         r[0] = t
@@ -132,6 +135,7 @@ class AutopilotLog:
         out["phase"] = np.array(self._phase, dtype=str)
         return out
 
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike) -> None:
         raw = self.sensors.arrays() if self.sensors is not None else {}
-        np.savez_compressed(path, **raw, **self.arrays())
+        # the keys are array names, never savez's allow_pickle: mypy checks ** values against it too
+        np.savez_compressed(path, **raw, **self.arrays())  # type: ignore[arg-type]

@@ -47,21 +47,24 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-
-from coax_model import frames
-from coax_model.airframe import Airframe
-from coax_model.frames import Home
-from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
 
 from autopilot.commander.arming import Phase
 from autopilot.commander.modes import Mode
 from autopilot.flight.estimator.kernels import ACCEL_BIAS, BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT, VEL
 from autopilot.flight.estimator.status import Estimate
 from autopilot.logger.ulog import LogLevel, UlogWriter
+from coax_model import frames
+from coax_model.airframe import Airframe
+from coax_model.frames import Home
+from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
+
+if TYPE_CHECKING:
+    from coax_sim.runner import FlightData
 
 PHASES = tuple(p.value for p in (Phase.DISARMED, Phase.ARMED, Phase.FLYING, Phase.LANDING))  # coax_phase numbers
 NAV_STATE = {Mode.POSITION: 2, Mode.MISSION: 3, Mode.HOLD: 4, Mode.RETURN: 5, Mode.OFFBOARD: 14,
@@ -107,6 +110,9 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
 }
 _NAN7 = [math.nan] * 7
 
+SensorSample = ImuSample | GpsSample | BaroSample | MagSample | ServoSample  # what the log records (no battery topic)
+TopicWrite = Callable[[int, Sequence[float]], None]  # a topic's ``write``: (timestamp µs, flat field values)
+
 
 def _us(t: float) -> int:
     return round(t * 1e6)
@@ -141,9 +147,10 @@ class FlightUlog:
         self._home, self._gps_delay = home, airframe.sensors.gps.delay_s
         w = {name: self._log.add_topic(name, fields).write for name, fields in TOPICS.items()}
         self._w = w
-        self._status: tuple | None = None
-        self._by_type = {ImuSample: self._imu, GpsSample: self._gps, BaroSample: self._baro,
-                         MagSample: self._mag, ServoSample: self._servo}
+        self._status: tuple[str, Mode | None] | None = None
+        self._by_type: dict[type, Callable[[Any], None]] = {  # the writer of each sample type
+            ImuSample: self._imu, GpsSample: self._gps, BaroSample: self._baro, MagSample: self._mag,
+            ServoSample: self._servo}
 
     # ---------------------------------------------------------------- per step
     def step(self, t: float, truth: np.ndarray | None, estimate: np.ndarray, reference: np.ndarray,
@@ -156,12 +163,12 @@ class FlightUlog:
         ts = _us(t)
         w = self._w
         if truth is not None:
-            truth = truth.tolist()
-            self._state(ts, truth, w["vehicle_local_position_groundtruth"], w["vehicle_attitude_groundtruth"])
-            w["coax_state_groundtruth"](ts, truth)
-        estimate = estimate.tolist()
-        self._state(ts, estimate, w["vehicle_local_position"], w["vehicle_attitude"])
-        w["coax_state_estimate"](ts, estimate)
+            true_x = truth.tolist()
+            self._state(ts, true_x, w["vehicle_local_position_groundtruth"], w["vehicle_attitude_groundtruth"])
+            w["coax_state_groundtruth"](ts, true_x)
+        est_x = estimate.tolist()
+        self._state(ts, est_x, w["vehicle_local_position"], w["vehicle_attitude"])
+        w["coax_state_estimate"](ts, est_x)
         ned = frames.enu_to_ned(reference[:12].reshape(4, 3)).ravel().tolist()
         psi, psi_dot = float(reference_yaw[0]), float(reference_yaw[1])
         yaw = frames.euler_ned_from_paper(0.0, 0.0, psi)[2]
@@ -172,11 +179,11 @@ class FlightUlog:
             w["coax_actuator_applied"](ts, applied.tolist())
         if (phase, mode) != self._status:
             self._status = (phase, mode)
-            w["vehicle_status"](ts, [NAV_STATE.get(mode, NAV_STATE_NONE),
+            w["vehicle_status"](ts, [NAV_STATE_NONE if mode is None else NAV_STATE[mode],
                                      ARMING_STANDBY if phase == Phase.DISARMED.value else ARMING_ARMED,
                                      PHASES.index(phase)])
 
-    def _state(self, ts: int, x: list[float], position, attitude) -> None:
+    def _state(self, ts: int, x: list[float], position: TopicWrite, attitude: TopicWrite) -> None:
         """Local position and attitude (NED/FRD) of a paper state x = [q, qd, ...] (list)."""
         ned = frames.enu_to_ned(np.array((x[0:3], x[8:11]))).ravel().tolist()
         roll, pitch, yaw = frames.euler_ned_from_paper(x[3], x[4], x[5])
@@ -194,12 +201,13 @@ class FlightUlog:
         for key, (i, j) in (("gps_pos", (0, 2)), ("gps_vel", (2, 5)), ("baro", (5, 6)), ("mag", (6, 7))):
             inn = est.innovations.get(key)
             if inn is not None:
-                value[i:j], variance[i:j], ratio[i:j] = inn.value.tolist(), inn.variance.tolist(), [inn.test_ratio] * (j - i)
+                value[i:j], variance[i:j] = inn.value.tolist(), inn.variance.tolist()
+                ratio[i:j] = [inn.test_ratio] * (j - i)
         w["estimator_innovations"](ts, value)
         w["estimator_innovation_variances"](ts, variance)
         w["estimator_innovation_test_ratios"](ts, ratio)
 
-    def sensor(self, sample: ImuSample | GpsSample | BaroSample | MagSample | ServoSample) -> None:
+    def sensor(self, sample: SensorSample) -> None:
         """One raw sensor sample (MAVLink frames), at its own time."""
         try:
             write = self._by_type[type(sample)]
@@ -239,11 +247,11 @@ class FlightUlog:
     def __enter__(self) -> FlightUlog:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def write_flight(data: Any, path: str | os.PathLike, params: dict[str, int | float],
+def write_flight(data: FlightData, path: str | os.PathLike, params: dict[str, int | float],
                  info: dict[str, str | int], *, airframe: Airframe, home: Home = Home()) -> None:
     """Write an in-process flight (a ``coax_sim.runner.FlightData``) as a ULog, through the
     same recorder. Its raw sensor rows become samples again (GPS: fix 3, eph/epv and
@@ -330,12 +338,14 @@ def read_flight(path: str | os.PathLike) -> LoggedFlight:
     n = len(t)
     status_t, phase_ids = times("vehicle_status"), cols("vehicle_status", "coax_phase").astype(int)
     phase = np.array(PHASES)[phase_ids[np.searchsorted(status_t, t, side="right") - 1]]
-    gps_t = topics["vehicle_gps_position"]["timestamp_sample"] / 1e6 if "vehicle_gps_position" in topics else np.zeros(0)
+    gps = topics.get("vehicle_gps_position")
+    gps_t = gps["timestamp_sample"] / 1e6 if gps is not None else np.zeros(0)
     gps_pos = frames.ned_to_enu(frames.geodetic_to_ned(cols("vehicle_gps_position", "latitude_deg"),
                                                        cols("vehicle_gps_position", "longitude_deg"),
                                                        cols("vehicle_gps_position", "altitude_msl_m"), home).T)
     gps_vel = frames.ned_to_enu(np.column_stack([cols("vehicle_gps_position", f"vel_{a}_m_s") for a in "ned"]))
     ekf_t = times("estimator_states")
+    t0, t1 = (float(v) for v in info["coax_tracking"].split())
     innov = [np.column_stack([cols(topic, "gps_hpos", 2, len(ekf_t)), cols(topic, "gps_hvel", 2, len(ekf_t)),
                               *(cols(topic, f, rows=len(ekf_t)) for f in ("gps_vvel", "baro_vpos", "heading"))])
              for topic in ("estimator_innovations", "estimator_innovation_variances",
@@ -349,7 +359,7 @@ def read_flight(path: str | os.PathLike) -> LoggedFlight:
         q_ref=cols("coax_reference", "q_ref", 8),
         command=np.column_stack([cols("coax_actuator_command", f) for f in ("tau_p", "tau_r", "w1", "w2")]),
         applied=np.column_stack([cols("coax_actuator_applied", f, rows=n) for f in ("tau_p", "tau_r", "w1", "w2")]),
-        phase=phase, tracking=tuple(float(v) for v in info["coax_tracking"].split()),
+        phase=phase, tracking=(t0, t1),
         imu=np.column_stack([times("sensor_combined"), cols("sensor_combined", "accelerometer_m_s2", 3, 0),
                              cols("sensor_combined", "gyro_rad", 3, 0)]).reshape(-1, 7),
         gps=np.column_stack([gps_t, gps_pos.reshape(-1, 3), gps_vel.reshape(-1, 3)]),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import threading
 from collections import deque
+from typing import Self
 
 
 class FlushingFile:
@@ -73,8 +74,8 @@ class LogFile:
         if self._sink.closed:
             raise ValueError(f"{type(self).__name__} is closed")
 
-    def __enter__(self):
+    def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()

@@ -16,7 +16,7 @@ import numbers
 import os
 import re
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -114,7 +114,7 @@ class Topic:
     """One logged topic instance; `write` appends one sample (a DATA message)."""
 
     def __init__(self, name: str, multi_id: int, msg_id: int, codes: str, field_names: list[str],
-                 append):
+                 append: Callable[[bytes], None]):
         self.name, self.multi_id, self.msg_id = name, multi_id, msg_id
         self.field_names = field_names  # flat, after `timestamp`: arrays as name[0], name[1], ...
         self._pack = struct.Struct("<HBH" + codes).pack

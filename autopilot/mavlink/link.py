@@ -10,24 +10,24 @@ events to every link.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from coax_model import frames
-from coax_model.samples import BatterySample, GpsSample
-
-from autopilot.flight.battery import BatteryEstimate, BatteryEstimator
-from autopilot.navigator.mission_item import MISSION
 from autopilot.commander.commander import Commander
 from autopilot.commander.modes import MAIN_AUTO, MAIN_OFFBOARD, Mode
+from autopilot.flight.battery import BatteryEstimate, BatteryEstimator
 from autopilot.mavlink import telemetry
 from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, command_params, set_mode, vehicle_command
-from autopilot.mavlink.messages import statustext
-from autopilot.mavlink.mission_transfer import MissionProtocol, MissionStore
+from autopilot.mavlink.messages import MSG_ID_PROTOCOL_VERSION, statustext
+from autopilot.mavlink.mission_transfer import MissionProtocol, MissionStore, Outgoing
 from autopilot.mavlink.params import ParamProtocol, ParamStore
 from autopilot.mavlink.streams import API_RATES_HZ, GCS_RATES_HZ, Streams
+from autopilot.navigator.mission_item import MISSION, MissionItemInt
+from coax_model import frames
+from coax_model.samples import BatterySample, GpsSample
 
 M = mavlink
 GCS, API = 0, 1  # link ids
@@ -52,8 +52,8 @@ class Peer:
 
 
 class MavlinkModule:
-    def __init__(self, commander: Commander, params: ParamStore, mav: mavlink.MAVLink, links=(GCS, API),
-                 battery: BatteryEstimator | None = None):
+    def __init__(self, commander: Commander, params: ParamStore, mav: mavlink.MAVLink,
+                 links: tuple[int, ...] = (GCS, API), battery: BatteryEstimator | None = None):
         self.commander, self.params, self.mav = commander, params, mav
         self.navigator = commander.navigator
         self.sysid, self.compid = mav.srcSystem, mav.srcComponent
@@ -67,14 +67,15 @@ class MavlinkModule:
         self.battery = battery if battery is not None else BatteryEstimator()  # BATTERY_STATUS, SYS_STATUS
         self._peers: dict[tuple[int, int], Peer] = {}
         self._param_peer: Peer | None = None
-        self._state_key: tuple = ()  # what clients read from HEARTBEAT / MISSION_CURRENT / EXTENDED_SYS_STATE
-        self.outbox: list[tuple[int, object]] = []
+        # what clients read from HEARTBEAT / MISSION_CURRENT / EXTENDED_SYS_STATE
+        self._state_key: tuple[object, ...] = ()
+        self.outbox: list[tuple[int, mavlink.MAVLink_message]] = []
         self.cmd = np.zeros(4)
         self.gps: GpsSample | None = None
         self.t = 0.0
 
     # --- input ------------------------------------------------------------------------------
-    def observe(self, sample) -> None:
+    def observe(self, sample: object) -> None:
         """A sensor sample the vehicle sees (GPS kept for GPS_RAW_INT; the battery monitor's
         updates the battery estimate, with the last command's rotor speed as the throttle)."""
         if isinstance(sample, GpsSample):
@@ -84,12 +85,12 @@ class MavlinkModule:
             throttle = float(np.mean(self.cmd[2:])) / w_max if self.commander.armed else 0.0
             self.battery.update(sample, throttle)
 
-    def _for_us(self, msg) -> bool:
+    def _for_us(self, msg: mavlink.MAVLink_message) -> bool:
         ts = getattr(msg, "target_system", 0)
         tc = getattr(msg, "target_component", 0)
         return ts in (0, self.sysid) and tc in (0, self.compid)
 
-    def handle(self, link: int, msg, t: float) -> None:
+    def handle(self, link: int, msg: mavlink.MAVLink_message, t: float) -> None:
         """One message heard on ``link`` at sim time t."""
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if src == (self.sysid, self.compid) or msg.get_type() == "BAD_DATA":
@@ -118,10 +119,10 @@ class MavlinkModule:
             if msg.tc1 == 0:
                 self._reply(link, [self.mav.timesync_encode(int(round(t * 1e9)), msg.ts1)])
 
-    def _command(self, link: int, msg, t: float) -> None:
+    def _command(self, link: int, msg: mavlink.MAVLink_message, t: float) -> None:
         cmd = msg.command
         p = command_params(msg, self.navigator.home.alt_m)
-        after: list = []
+        after: list[mavlink.MAVLink_message] = []
         if cmd in MODULE_COMMANDS:
             result, why, after = self._module_command(link, cmd, p, t)
         else:
@@ -131,25 +132,29 @@ class MavlinkModule:
             self._say(why)
         self._reply(link, after)
 
-    def _module_command(self, link: int, cmd: int, p: list[float], t: float):
-        """Commands the MAVLink module answers itself (PX4's MavlinkReceiver)."""
+    def _module_command(self, link: int, cmd: int, p: list[float], t: float
+                        ) -> tuple[int, str, list[mavlink.MAVLink_message]]:
+        """Commands the MAVLink module answers itself (PX4's MavlinkReceiver): (MAV_RESULT, reason,
+        the messages that follow the ACK)."""
         if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             ok = math.isfinite(p[0]) and self.streams[link].set_interval(int(p[0]), p[1] if math.isfinite(p[1]) else 0)
             return (ACCEPTED, "", []) if ok else (FAILED, f"no stream for message {p[0]:g}", [])
         if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
             msg_id = int(p[0]) if math.isfinite(p[0]) else -1
             return ACCEPTED, "", [self.mav.message_interval_encode(msg_id, self.streams[link].interval_us(msg_id))]
-        msg_id = {M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
-                  M.MAV_CMD_REQUEST_PROTOCOL_VERSION: 300,
-                  M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd)
-        if msg_id is None:  # REQUEST_MESSAGE
+        implied = {M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+                   M.MAV_CMD_REQUEST_PROTOCOL_VERSION: MSG_ID_PROTOCOL_VERSION,
+                   M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd)
+        if implied is not None:
+            msg_id = implied
+        else:  # REQUEST_MESSAGE
             msg_id = int(p[0]) if math.isfinite(p[0]) else -1
         builder = telemetry.BUILDERS.get(msg_id)
         if builder is None:
             return DENIED, f"message {msg_id} not available", []
         return ACCEPTED, "", [builder(self.snapshot(t), self.mav)]
 
-    def _setpoint(self, msg, t: float) -> None:
+    def _setpoint(self, msg: mavlink.MAVLink_message, t: float) -> None:
         if msg.coordinate_frame not in (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED):
             return
         mask = msg.type_mask
@@ -165,26 +170,27 @@ class MavlinkModule:
             acc_ned=None if mask & IGNORE_ACC else vec(msg.afx, msg.afy, msg.afz),
             yaw_rad=None if mask & IGNORE_YAW else float(msg.yaw))
 
-    def _mission_changed(self, mission_type: int, items) -> None:
+    def _mission_changed(self, mission_type: int, items: Sequence[MissionItemInt]) -> None:
         if mission_type == MISSION:
             self.commander.set_mission(list(items))
 
     # --- output -----------------------------------------------------------------------------
-    def _reply(self, link: int, msgs) -> None:
+    def _reply(self, link: int, msgs: Iterable[mavlink.MAVLink_message]) -> None:
         self.outbox.extend((link, m) for m in msgs)
 
-    def _route(self, pairs, default_link: int) -> None:
+    def _route(self, pairs: Iterable[Outgoing], default_link: int) -> None:
+        """Each message to the link its peer last spoke on (default_link for a peer not heard)."""
         for m, dest in pairs:
-            peer = self._peers.get(tuple(dest)) if dest is not None else None
+            peer = self._peers.get(dest)
             self.outbox.append((peer.link if peer else default_link, m))
 
-    def _broadcast(self, msg) -> None:
+    def _broadcast(self, msg: mavlink.MAVLink_message) -> None:
         self.outbox.extend((link, msg) for link in self.links)
 
     def _say(self, text: str, severity: int = SEVERITY_WARNING) -> None:
         self._broadcast(statustext(self.mav, severity, text))
 
-    def drain(self) -> list[tuple[int, object]]:
+    def drain(self) -> list[tuple[int, mavlink.MAVLink_message]]:
         out, self.outbox = self.outbox, []
         return out
 
@@ -213,7 +219,7 @@ class MavlinkModule:
         if any(due.values()):
             est_due = any(M.MAVLINK_MSG_ID_ESTIMATOR_STATUS in ids for ids in due.values())
             snap = self.snapshot(t, estimator=est_due)
-            built: dict[int, object] = {}
+            built: dict[int, mavlink.MAVLink_message] = {}
             for link, ids in due.items():
                 for msg_id in ids:
                     if msg_id not in built:

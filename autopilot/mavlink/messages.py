@@ -7,6 +7,8 @@ built after that (ours and test peers') decode it.
 from __future__ import annotations
 
 import struct
+from collections.abc import Iterable
+from types import ModuleType
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -51,7 +53,8 @@ class MAVLink_protocol_version_message(mavlink.MAVLink_message):
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, version: int, min_version: int, max_version: int, spec_version_hash, library_version_hash):
+    def __init__(self, version: int, min_version: int, max_version: int, spec_version_hash: Iterable[int],
+                 library_version_hash: Iterable[int]):
         mavlink.MAVLink_message.__init__(self, self.id, self.msgname)
         self._fieldnames = self.fieldnames
         self._instance_field, self._instance_offset = None, -1
@@ -59,13 +62,13 @@ class MAVLink_protocol_version_message(mavlink.MAVLink_message):
         self.spec_version_hash = list(spec_version_hash)
         self.library_version_hash = list(library_version_hash)
 
-    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+    def pack(self, mav: mavlink.MAVLink, force_mavlink1: bool = False) -> bytes:
         return self._pack(mav, self.crc_extra, self.unpacker.pack(
             self.version, self.min_version, self.max_version, *self.spec_version_hash, *self.library_version_hash),
             force_mavlink1=force_mavlink1)
 
 
-def register(dialect) -> None:
+def register(dialect: ModuleType) -> None:
     """Teach a pymavlink dialect module's parser PROTOCOL_VERSION (ours is registered at import)."""
     dialect.mavlink_map.setdefault(MSG_ID_PROTOCOL_VERSION, MAVLink_protocol_version_message)
 
@@ -78,6 +81,6 @@ def protocol_version() -> MAVLink_protocol_version_message:
     return MAVLink_protocol_version_message(200, 100, 200, bytes(8), bytes(8))
 
 
-def statustext(mav: mavlink.MAVLink, severity: int, text: str):
+def statustext(mav: mavlink.MAVLink, severity: int, text: str) -> mavlink.MAVLink_statustext_message:
     """A STATUSTEXT (severity MAV_SEVERITY_*), cut to the field's 50 characters."""
     return mav.statustext_encode(severity, text[:50].encode())

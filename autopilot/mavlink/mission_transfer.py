@@ -202,7 +202,7 @@ class MissionStore:
     """The stored mission, fence and rally lists (tuples of MissionItemInt, seq = index), each with its
     opaque id; a list is only ever replaced whole."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._items: dict[int, tuple[MissionItemInt, ...]] = {t: () for t in MISSION_TYPES}
         self._ids: dict[int, int] = {t: 0 for t in MISSION_TYPES}
 
@@ -230,7 +230,7 @@ def _xy_scale(frame: int) -> float:
     return 1.0 if frame == FRAME_MISSION else 1e7
 
 
-def item_from_message(msg) -> MissionItemInt:
+def item_from_message(msg: mavlink.MAVLink_message) -> MissionItemInt:
     """The MissionItemInt of a MISSION_ITEM_INT, or of a legacy MISSION_ITEM (float lat/lon deg to degE7)."""
     x, y = msg.x, msg.y
     if msg.get_type() == "MISSION_ITEM":
@@ -280,7 +280,7 @@ class MissionProtocol:
         """An upload is in progress (the store still holds the old lists)."""
         return self._upload is not None
 
-    def handle(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def handle(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         """Replies to one received message (t: simulation time, s; sender: its (sysid, compid)).
         Messages of other ids, or for another system (not ours or 0) or component (not ours, 0 or
         190 as PX4), are dropped silently."""
@@ -311,7 +311,7 @@ class MissionProtocol:
         return []
 
     # --- helpers
-    def _for_us(self, msg) -> bool:
+    def _for_us(self, msg: mavlink.MAVLink_message) -> bool:
         return (msg.target_system in (self._mav.srcSystem, 0)
                 and msg.target_component in (self._mav.srcComponent, 0, COMP_ID_MISSIONPLANNER))
 
@@ -337,7 +337,7 @@ class MissionProtocol:
         return [self._ack_msg(up.sender, result, up.mission_type)]
 
     # --- upload
-    def _count(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def _count(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         self._upload = None  # a new COUNT from the uploading GCS restarts its upload
         if msg.count == 0:
             return self._replace(msg.mission_type, (), sender)
@@ -345,7 +345,7 @@ class MissionProtocol:
             return [self._ack_msg(sender, NO_SPACE, msg.mission_type)]
         return self._request_next(_Upload(sender, msg.mission_type, msg.count, (), t, t), t)
 
-    def _item(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def _item(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         up = self._upload
         if up is None or msg.mission_type != up.mission_type:
             return [self._ack_msg(sender, ERROR, msg.mission_type)]  # no upload of this list
@@ -367,7 +367,7 @@ class MissionProtocol:
             return [self._ack_msg(sender, result, up.mission_type)]
         return self._replace(up.mission_type, up.items, sender)
 
-    def _ack(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def _ack(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         """A GCS's ACK ends a download (nothing to do) or cancels its own upload."""
         up = self._upload
         if up is not None and up.sender == sender and msg.mission_type == up.mission_type:
@@ -375,11 +375,11 @@ class MissionProtocol:
         return []
 
     # --- download
-    def _request_list(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def _request_list(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         n = len(self.store.items(msg.mission_type))
         return [(self._mav.mission_count_encode(sender[0], sender[1], n, msg.mission_type), sender)]
 
-    def _request(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def _request(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         items = self.store.items(msg.mission_type)
         if not 0 <= msg.seq < len(items):
             return [self._ack_msg(sender, INVALID_SEQUENCE, msg.mission_type)]
@@ -393,14 +393,14 @@ class MissionProtocol:
                         i.param2, i.param3, i.param4, x, y, i.z, i.mission_type), sender)]
 
     # --- clear, set current
-    def _clear_all(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def _clear_all(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         """Clear one list, or all three for MAV_MISSION_TYPE_ALL (one ACK with that type)."""
         types = MISSION_TYPES if msg.mission_type == MISSION_TYPE_ALL else (msg.mission_type,)
         for mission_type in types:
             self._replace(mission_type, (), sender)
         return [self._ack_msg(sender, ACCEPTED, msg.mission_type)]
 
-    def _set_current(self, msg, t: float, sender: Sender) -> list[Outgoing]:
+    def _set_current(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         if self._upload is not None:  # PX4: idle only
             return [self._text(sender, "Mission set current ignored: busy")]
         n = len(self.store.items(MISSION))

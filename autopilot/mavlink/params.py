@@ -206,16 +206,16 @@ class ParamProtocol:
     def dumping(self) -> bool:
         return self._next is not None
 
-    def handle(self, msg) -> list:
+    def handle(self, msg: mavlink.MAVLink_message) -> list[mavlink.MAVLink_message]:
         handler = self._handlers.get(msg.get_type())
         if handler is None or msg.target_system not in (0, self.mav.srcSystem) \
                 or msg.target_component not in (0, self.mav.srcComponent):
             return []
         return handler(msg)
 
-    def poll(self) -> list:
+    def poll(self) -> list[mavlink.MAVLink_message]:
         """Up to BURST messages of a running dump."""
-        out: list = []
+        out: list[mavlink.MAVLink_message] = []
         while self._next is not None and len(out) < BURST:
             out.append(self._hash_value() if self._next < 0 else self._value(self.store.names[self._next]))
             self._next += 1
@@ -223,18 +223,18 @@ class ParamProtocol:
                 self._next = None
         return out
 
-    def _request_list(self, msg) -> list:
+    def _request_list(self, msg: mavlink.MAVLink_message) -> list[mavlink.MAVLink_message]:
         self._next = 0 if self.dumping else -1  # as PX4: a restart during a dump skips the hash
         return []
 
-    def _request_read(self, msg) -> list:
+    def _request_read(self, msg: mavlink.MAVLink_message) -> list[mavlink.MAVLink_message]:
         if msg.param_index >= 0:
             return [self._value(self.store.names[msg.param_index])] if msg.param_index < len(self.store) else []
         if msg.param_id == HASH_CHECK:
             return [self._hash_value()]
         return [self._value(msg.param_id)] if msg.param_id in self.store else []
 
-    def _set(self, msg) -> list:
+    def _set(self, msg: mavlink.MAVLink_message) -> list[mavlink.MAVLink_message]:
         name = msg.param_id
         if name == HASH_CHECK:  # the GCS has our parameters cached: stop the dump
             self._next = None
@@ -250,12 +250,12 @@ class ParamProtocol:
         text = reason.encode("ascii", errors="replace")[:50]
         return [self._value(name), self.mav.statustext_encode(mavlink.MAV_SEVERITY_WARNING, text)]
 
-    def _value(self, name: str):
+    def _value(self, name: str) -> mavlink.MAVLink_param_value_message:
         kind = self.store.definition(name).kind
         return self.mav.param_value_encode(name.encode("ascii"), encode_value(kind, self.store[name]),
                                            _MAV_TYPE[kind], len(self.store), self.store.index(name))
 
-    def _hash_value(self):
+    def _hash_value(self) -> mavlink.MAVLink_param_value_message:
         # A hash with a signalling-NaN bit pattern (about 0.2 %) arrives quietened: QGC then
         # misses its cache and downloads every parameter, which is harmless.
         value = struct.unpack("<f", struct.pack("<I", self.store.hash()))[0]

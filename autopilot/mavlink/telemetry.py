@@ -7,18 +7,24 @@ vehicle's paper-frame state is converted here, once per snapshot, with coax_mode
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.mavlink.messages import (
+    CAPABILITIES,
+    FLIGHT_SW_VERSION,
+    MAV_AUTOPILOT_PX4,
+    MAV_TYPE_COAXIAL,
+    MSG_ID_PROTOCOL_VERSION,
+    protocol_version,
+    sw_version,
+)
 from coax_model import frames
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
 from coax_model.samples import GpsSample
-
-from autopilot.mavlink.messages import (CAPABILITIES, FLIGHT_SW_VERSION, MAV_AUTOPILOT_PX4, MAV_TYPE_COAXIAL,
-                                        MSG_ID_PROTOCOL_VERSION, protocol_version, sw_version)
 
 # SYS_STATUS sensor bits (MAV_SYS_STATUS_SENSOR)
 S = mavlink
@@ -77,7 +83,8 @@ class Snapshot:
         return int(round(self.t * 1e6))
 
 
-def paper_to_ned(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple, np.ndarray]:
+def paper_to_ned(q: np.ndarray, qd: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float, float], np.ndarray]:
     """(pos_ned, vel_ned, quat FRD->NED, (roll, pitch, yaw), omega_frd) from the paper's (q, qd)."""
     R_ned_frd = frames.R_ned_frd_from_R_wb(rotation_zyx(q[3], q[4], q[5]))
     omega_flu = euler_rate_matrix(q[3], q[4]) @ qd[3:6]
@@ -104,33 +111,33 @@ def _degE7(x: float) -> int:
     return _i(x * 1e7)
 
 
-def heartbeat(s: Snapshot, mav):
+def heartbeat(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     status = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
     return mav.heartbeat_encode(MAV_TYPE_COAXIAL, MAV_AUTOPILOT_PX4, s.base_mode, s.custom_mode, status)
 
 
-def attitude(s: Snapshot, mav):
+def attitude(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     w = s.omega_frd
     return mav.attitude_encode(s.ms, *s.euler, w[0], w[1], w[2])
 
 
-def attitude_quaternion(s: Snapshot, mav):
+def attitude_quaternion(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     w = s.omega_frd
     return mav.attitude_quaternion_encode(s.ms, *s.quat, w[0], w[1], w[2], (0.0, 0.0, 0.0, 0.0))
 
 
-def local_position_ned(s: Snapshot, mav):
+def local_position_ned(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     return mav.local_position_ned_encode(s.ms, *s.pos_ned, *s.vel_ned)
 
 
-def global_position_int(s: Snapshot, mav):
+def global_position_int(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     v = s.vel_ned
     hdg = _i(math.degrees(s.euler[2]) % 360.0 * 100) % 36000
     return mav.global_position_int_encode(s.ms, _degE7(s.lat_deg), _degE7(s.lon_deg), _i(s.alt_amsl_m * 1000),
                                           _i(-s.pos_ned[2] * 1000), *(_i(c * 100) for c in v), hdg)
 
 
-def gps_raw_int(s: Snapshot, mav):
+def gps_raw_int(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     g = s.gps
     if g is None:
         u = UINT16_MAX
@@ -143,7 +150,7 @@ def gps_raw_int(s: Snapshot, mav):
                                   _i(g.alt_m * 1000), _i(g.eph_m * 1000), _i(g.epv_m * 1000))
 
 
-def sys_status(s: Snapshot, mav):
+def sys_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     present = EXTENSION_USED | CONTROL_BITS | PREARM_CHECK
     for bit in SENSOR_BITS.values():
         present |= bit
@@ -155,35 +162,35 @@ def sys_status(s: Snapshot, mav):
                                  0, 0, 0, 0, 0, 0)
 
 
-def extended_sys_state(s: Snapshot, mav):
+def extended_sys_state(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     return mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, s.landed_state)
 
 
-def home_position(s: Snapshot, mav):
+def home_position(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     h = s.home
     x, y, z = frames.geodetic_to_ned(h.lat_deg, h.lon_deg, h.alt_m, s.origin)
     return mav.home_position_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), _i(h.alt_m * 1000),
                                     float(x), float(y), float(z), (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0, s.us)
 
 
-def gps_global_origin(s: Snapshot, mav):
+def gps_global_origin(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     h = s.origin
     return mav.gps_global_origin_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), _i(h.alt_m * 1000), s.us)
 
 
-def vfr_hud(s: Snapshot, mav):
+def vfr_hud(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     v = s.vel_ned
     throttle = _u16(100 * np.mean(s.actuators[2:]) / s.actuator_limits[2])
     return mav.vfr_hud_encode(0.0, float(math.hypot(v[0], v[1])), _i(math.degrees(s.euler[2])) % 360,
                               throttle, s.alt_amsl_m, float(-v[2]))
 
 
-def altitude(s: Snapshot, mav):
+def altitude(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     rel = float(-s.pos_ned[2])
     return mav.altitude_encode(s.us, s.alt_amsl_m, s.alt_amsl_m, rel, rel, float("nan"), rel)
 
 
-def battery_status(s: Snapshot, mav):
+def battery_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """The pack voltage in cell 0 (cell voltages unknown), mV; current cA; consumed mAh;
     remaining %; unknown values as MAVLink's UINT16_MAX / -1; temperature unknown."""
     cells = [UINT16_MAX] * 10
@@ -194,7 +201,7 @@ def battery_status(s: Snapshot, mav):
                                      _battery(s.battery_remaining, 100, 100))
 
 
-def servo_output_raw(s: Snapshot, mav):
+def servo_output_raw(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """Actuators as PWM: 1500 +- 500 us over the symmetric servo-torque range, 1000-2000 over the rotor range."""
     a, lim = s.actuators, s.actuator_limits
     pwm = [_u16(1500 + 500 * a[0] / lim[0]), _u16(1500 + 500 * a[1] / lim[1]),
@@ -202,31 +209,32 @@ def servo_output_raw(s: Snapshot, mav):
     return mav.servo_output_raw_encode(s.us & 0xFFFFFFFF, 0, *pwm, 0, 0, 0, 0)
 
 
-def actuator_output_status(s: Snapshot, mav):
+def actuator_output_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """The actuators in SI: [tau_p N m, tau_r N m, w1 rad/s, w2 rad/s]."""
     return mav.actuator_output_status_encode(s.us, 4, [float(x) for x in s.actuators] + [0.0] * 28)
 
 
-def estimator_status(s: Snapshot, mav):
+def estimator_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     return mav.estimator_status_encode(s.us, s.est_flags, *s.est_ratios, 0.0, 0.0, *s.est_accuracy)
 
 
-def mission_current(s: Snapshot, mav):
+def mission_current(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     total = s.mission_total if s.mission_total else UINT16_MAX
     return mav.mission_current_encode(s.mission_seq, total, s.mission_state, s.mission_mode)
 
 
-def autopilot_version(s: Snapshot, mav):
+def autopilot_version(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     sysid = mav.srcSystem
     return mav.autopilot_version_encode(CAPABILITIES, sw_version(*FLIGHT_SW_VERSION), 0, 0, 0, bytes(8), bytes(8),
                                         bytes(8), 0, 0, 0x434F4158_0000 + sysid)
 
 
-def _protocol_version(s: Snapshot, mav):
+def _protocol_version(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     return protocol_version()
 
 
-BUILDERS: dict[int, Callable[[Snapshot, object], object]] = {
+Builder = Callable[[Snapshot, mavlink.MAVLink], mavlink.MAVLink_message]  # a message from a snapshot, built by mav
+BUILDERS: dict[int, Builder] = {
     mavlink.MAVLINK_MSG_ID_HEARTBEAT: heartbeat,
     mavlink.MAVLINK_MSG_ID_ATTITUDE: attitude,
     mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion,

@@ -8,12 +8,14 @@ non-blocking and whole-datagram; malformed bytes are dropped by pymavlink's robu
 from __future__ import annotations
 
 import socket
-from typing import Callable
+from collections.abc import Callable
+from functools import partial
 
-from coax_link import wire
+from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.mavlink.link import API, GCS
 from autopilot.mavlink.messages import API_BASE_PORT, API_LOCAL_BASE_PORT, GCS_BASE_PORT, GCS_LOCAL_BASE_PORT
+from coax_link import wire
 
 
 class UdpEndpoint:
@@ -29,9 +31,9 @@ class UdpEndpoint:
         self.tap = tap  # sees every datagram sent and received (the .tlog recorder)
         self.bad = 0  # malformed frames dropped
 
-    def receive(self) -> list:
+    def receive(self) -> list[mavlink.MAVLink_message]:
         """Every message waiting on the socket (BAD_DATA counted and dropped)."""
-        out = []
+        out: list[mavlink.MAVLink_message] = []
         while True:
             try:
                 data, addr = self.sock.recvfrom(65536)
@@ -53,7 +55,7 @@ class UdpEndpoint:
                 self.remote = addr
             out.extend(good)
 
-    def send(self, msg) -> None:
+    def send(self, msg: mavlink.MAVLink_message) -> None:
         data = msg.pack(self.mav)
         if self.tap is not None:
             self.tap(data)
@@ -66,7 +68,7 @@ class UdpEndpoint:
         self.sock.close()
 
 
-def _fresh_parser(old):
+def _fresh_parser(old: mavlink.MAVLink) -> mavlink.MAVLink:
     """A new parser with the same identity and sequence after a parse error."""
     mav = wire.new_mavlink(old.srcSystem, old.srcComponent)
     mav.robust_parsing = True
@@ -79,5 +81,5 @@ def open_links(instance: int, sysid: int, compid: int, host: str = "127.0.0.1",
     """PX4 SITL's GCS link (18570+i -> 14550) and API link (14580+i -> 14540+i) on host."""
     ends = {GCS: ((host, GCS_LOCAL_BASE_PORT + instance), ("127.0.0.1", GCS_BASE_PORT)),
             API: ((host, API_LOCAL_BASE_PORT + instance), ("127.0.0.1", API_BASE_PORT + instance))}
-    return {link: UdpEndpoint(sysid, compid, bind, remote, None if tap is None else (lambda d, link=link: tap(link, d)))
+    return {link: UdpEndpoint(sysid, compid, bind, remote, None if tap is None else partial(tap, link))
             for link, (bind, remote) in ends.items()}

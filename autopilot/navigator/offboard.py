@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +14,9 @@ from autopilot.commander.arming import Phase
 from autopilot.flight.setpoints import SetpointTracker
 from autopilot.navigator.mission_block import MissionBlock, yaw_from_ned
 from coax_model import frames
+
+if TYPE_CHECKING:
+    from autopilot.navigator.navigator import Navigator
 
 OFFBOARD_CLIMB = 0.2  # m above the vehicle, or m/s up: an offboard setpoint that takes off
 
@@ -28,7 +32,7 @@ class Setpoint:
 
 
 class OffboardMode(MissionBlock):
-    def __init__(self, nav) -> None:
+    def __init__(self, nav: Navigator) -> None:
         super().__init__(nav)
         self.setpoint: Setpoint | None = None
 

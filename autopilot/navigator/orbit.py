@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from autopilot.flight.trajectories import FlatSamples, Helix, TimeTrajectory
 from autopilot.navigator.mission_block import MissionBlock
@@ -39,7 +40,7 @@ class _Mirrored(TimeTrajectory):
     def tracking_start(self) -> float:
         return self.traj.tracking_start
 
-    def sample(self, ts) -> FlatSamples:
+    def sample(self, ts: ArrayLike) -> FlatSamples:
         s = self.traj.sample(ts)
         d = np.array(s.derivs)
         d[:, :, 1] *= -1.0

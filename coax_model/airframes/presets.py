@@ -11,8 +11,8 @@ correlated GPS error.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import Callable
 
 from coax_model.airframe import Airframe, Sensors
 

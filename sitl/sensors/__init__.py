@@ -5,7 +5,6 @@ clock. ``SensorSuite(sensor_config(airframe, preset), seed)`` schedules them all
 they measure (ISA atmosphere, Earth field) is coax_model.environment.
 """
 from coax_model.airframes.presets import PRESETS, PresetError, SensorsConfig, sensor_config
-
 from sitl.sensors.suite import SchedulingError, SensorSuite
 from sitl.sensors.truth import truth_from_plant
 

@@ -9,7 +9,6 @@ import numpy as np
 from coax_model.airframe import GpsSensor
 from coax_model.frames import Home, enu_to_ned, ned_to_geodetic
 from coax_model.samples import GpsSample, TruthSample
-
 from sitl.sensors.noise import GaussMarkov
 
 FIX_3D = 3

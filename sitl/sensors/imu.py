@@ -8,7 +8,6 @@ import numpy as np
 from coax_model.airframe import ImuSensor
 from coax_model.frames import flu_to_frd
 from coax_model.samples import ImuSample, TruthSample
-
 from sitl.sensors.noise import TriaxialError
 from sitl.sensors.quantise import Quantiser
 

@@ -7,7 +7,6 @@ from coax_model.airframe import MagSensor
 from coax_model.environment import earth_field_ned_gauss
 from coax_model.frames import R_ned_frd_from_R_wb
 from coax_model.samples import MagSample, TruthSample
-
 from sitl.sensors.noise import TriaxialError
 
 

@@ -32,7 +32,7 @@ class GaussMarkov:
 
     @classmethod
     def from_random_walk(cls, random_walk: float, tau: float, shape,
-                         rng: np.random.Generator) -> "GaussMarkov":
+                         rng: np.random.Generator) -> GaussMarkov:
         """The process driven by white noise of density ``random_walk`` (u/s/sqrt(Hz)), from 0:
         sigma = random_walk sqrt(tau / 2) (Gazebo's bias model, Maybeck 4-114)."""
         return cls(random_walk * math.sqrt(tau / 2.0), tau, shape, rng, stationary=False)

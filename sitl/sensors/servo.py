@@ -7,7 +7,6 @@ import numpy as np
 
 from coax_model.airframe import ServoEncoderSensor
 from coax_model.samples import ServoSample, TruthSample
-
 from sitl.sensors.quantise import Quantiser
 
 

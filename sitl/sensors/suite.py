@@ -8,7 +8,6 @@ import numpy as np
 from coax_model.airframes.presets import SensorsConfig
 from coax_model.frames import Home
 from coax_model.samples import TruthSample
-
 from sitl.sensors.baro import BaroModel
 from sitl.sensors.gps import GpsModel
 from sitl.sensors.imu import ImuModel

@@ -13,7 +13,7 @@ AF = load_airframe()
 def corridor_distance(xy_z: np.ndarray, corners: np.ndarray, altitude: float) -> np.ndarray:
     """3-D distance of each point to the closed square path at the given altitude."""
     best = np.full(len(xy_z), np.inf)
-    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+    for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=False):
         a3, b3 = np.append(a, altitude), np.append(b, altitude)
         u = np.clip(((xy_z - a3) @ (b3 - a3)) / np.sum((b3 - a3) ** 2), 0.0, 1.0)
         best = np.minimum(best, np.linalg.norm(xy_z - (a3 + np.outer(u, b3 - a3)), axis=1))

@@ -44,7 +44,8 @@ def _span(lines) -> tuple[float, float]:
 def test_every_figure_and_the_summary_are_written(logged, tmp_path):
     _, path, _ = logged
     written = plot_log(path, tmp_path, svg=True)
-    assert sorted(p.name for p in written) == sorted([f"{s}.{e}" for s in STEMS for e in ("png", "svg")] + ["summary.md"])
+    expected = [f"{s}.{e}" for s in STEMS for e in ("png", "svg")] + ["summary.md"]
+    assert sorted(p.name for p in written) == sorted(expected)
     for p in written:
         assert p.stat().st_size > (20_000 if p.suffix == ".png" else 300), p
 
@@ -69,7 +70,7 @@ def test_figures_draw_the_logs_data(logged):
         assert _span([yaw]) == pytest.approx(np.degrees((gt["q[5]"].min(), gt["q[5]"].max())))
         cmd = topics["coax_actuator_command"]
         controls = figs["controls"]
-        for ax, field in zip(controls.axes, ("tau_p", "tau_r", "w1", "w2")):
+        for ax, field in zip(controls.axes, ("tau_p", "tau_r", "w1", "w2"), strict=False):
             assert _span(ax.get_lines()[:1]) == (cmd[field].min(), cmd[field].max())
         limits = sorted(line.get_ydata()[0] for line in controls.axes[0].get_lines()[2:])
         assert limits == [-AF.servo.tau_max, AF.servo.tau_max]
@@ -109,7 +110,8 @@ def test_summary_has_the_flights_metrics(logged, tmp_path):
     plot_log(path, tmp_path, svg=False)
     text = (tmp_path / "summary.md").read_text()
     table = dict(re.findall(r"^\| (\w+) \| (.+) \|$", text, re.M))
-    assert (table["scenario"], table["seed"], table["estimator"], table["coax_airframe"]) == ("takeoff", "2", "ekf", AF.name)
+    got = (table["scenario"], table["seed"], table["estimator"], table["coax_airframe"])
+    assert got == ("takeoff", "2", "ekf", AF.name)
     assert float(table["sim_time_s"]) == pytest.approx(result.metrics["sim_time_s"], rel=1e-6)
     for key in ("rms_pos_err_m", "max_pos_err_m", "rms_alt_err_m", "rms_att_err_deg", "servo_sat_fraction",
                 "ekf_rms_pos_err_m", "ekf_rms_vel_err_mps", "ekf_rms_yaw_err_deg", "gps_rms_horiz_err_m",

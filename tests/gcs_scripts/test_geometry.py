@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from coax_sim.scenarios import ScenarioParams
 from coax_model.frames import Home, geodetic_to_ned
+from coax_sim.scenarios import ScenarioParams
 from gcs_scripts import common, helix, hover, offboard_helix, square, takeoff
 from gcs_scripts.geodesy import GeoPoint
 from gcs_scripts.geometry import HelixPath, Waypoint, path_length, segment_lengths, square_corners
@@ -20,7 +20,7 @@ def test_helix_waypoints_lie_on_the_circle_climb_evenly_and_are_evenly_spaced():
     assert h.center == pytest.approx((1.0, -5.0))  # radius west of the start
     for p in pts:
         assert math.hypot(p.north - 1.0, p.east + 5.0) == pytest.approx(2.0)
-    assert [b.alt - a.alt for a, b in zip(pts, pts[1:])] == pytest.approx([0.25] * 16)
+    assert [b.alt - a.alt for a, b in zip(pts, pts[1:], strict=False)] == pytest.approx([0.25] * 16)
     chord = math.hypot(2 * 2.0 * math.sin(math.pi / 8), 0.25)
     assert segment_lengths(pts) == pytest.approx([chord] * 16)
     assert pts[-1] == pytest.approx(Waypoint(1.0, -3.0, 6.0))  # whole turns end above the start
@@ -90,7 +90,7 @@ def test_mission_items_place_the_points_about_home():
     pts = square_corners(4.0, START)
     items = common.mission_items(pts, HOME, speed=0.5, yaw_deg=90.0, acceptance_m=0.3, fly_through=False)
     assert len(items) == len(pts)
-    for p, item in zip(pts, items):
+    for p, item in zip(pts, items, strict=False):
         ned = geodetic_to_ned(item.latitude_deg, item.longitude_deg, HOME.alt_m, Home(*HOME))
         assert ned[:2] == pytest.approx([p.north, p.east], abs=1e-3)
         assert (item.relative_altitude_m, item.speed_m_s, item.yaw_deg) == (2.0, 0.5, 90.0)

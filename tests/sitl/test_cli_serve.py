@@ -8,8 +8,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tests.sitl.rawpeer import RawPeer
+
+pytestmark = pytest.mark.slow  # starts coax-sitl processes
 
 SCRIPT = Path(sys.executable).with_name("coax-sitl")
 CMD = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "sitl.cli"]
@@ -49,7 +52,7 @@ def test_serve_is_the_default_and_stops_cleanly_on_sigterm(tmp_path):
     proc = start("--instance", "8", "--speed-factor", "0", "--seed", "1", "--sensor-preset", "paper",
                  "--log-dir", str(tmp_path))
     try:
-        peer = RawPeer(4568, connect_timeout=20)
+        peer = RawPeer(4568, connect_timeout=60)
         peer.heartbeat()
         for k in range(50):
             msgs = peer.step(timeout=5)
@@ -98,7 +101,7 @@ def test_sigint_while_waiting_for_an_autopilot():
 def test_speed_factor_paces_sim_time():
     proc = start("--instance", "9", "--speed-factor", "1", "--quiet")
     try:
-        peer = RawPeer(4569, connect_timeout=20)
+        peer = RawPeer(4569, connect_timeout=60)
         peer.heartbeat()
         t0 = None
         for k in range(51):

@@ -77,6 +77,7 @@ def test_bad_x0(tmp_path, capsys):
     assert "--x0" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # starts the console script
 def test_console_script_help():
     for script in ("sitl.cli",):
         r = subprocess.run([sys.executable, "-m", script, "open-loop", "--help"], capture_output=True, text=True)

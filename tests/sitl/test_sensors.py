@@ -277,9 +277,9 @@ def test_same_seed_is_bit_identical_and_seeds_differ():
                 for x in samples]
     a, b, c = stream(9), stream(9), stream(10)
     assert [k for k, _ in a] == [k for k, _ in b] == [k for k, _ in c]
-    assert all(np.array_equal(x, y) for (_, x), (_, y) in zip(a, b))
+    assert all(np.array_equal(x, y) for (_, x), (_, y) in zip(a, b, strict=False))
     for kind in (ImuSample, BaroSample, MagSample, GpsSample):  # (encoder steps may hide the noise)
-        assert not any(np.array_equal(x, y) for (k, x), (_, y) in zip(a, c) if k is kind)
+        assert not any(np.array_equal(x, y) for (k, x), (_, y) in zip(a, c, strict=False) if k is kind)
 
 
 def test_rates_per_second_and_tick_schedule():

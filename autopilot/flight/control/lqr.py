@@ -13,12 +13,11 @@ import math
 
 import numpy as np
 
+from autopilot.flight.control.design import ControllerConfig, LqrDesign, design
+from autopilot.flight.control.feedforward import feedforward_constants, feedforward_into
 from autopilot.flight.trajectories import FlatOutput
 from coax_model.airframe import Airframe
 from coax_model.jit import jit
-
-from autopilot.flight.control.design import ControllerConfig, LqrDesign, design
-from autopilot.flight.control.feedforward import feedforward_constants, feedforward_into
 
 
 @jit

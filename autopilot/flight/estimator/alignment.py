@@ -13,13 +13,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from autopilot.flight.estimator.config import EkfConfig
+from autopilot.flight.estimator.kernels import (
+    ERR_ACCEL_BIAS,
+    ERR_BARO_OFFSET,
+    ERR_GYRO_BIAS,
+    ERR_POS,
+    ERR_THETA,
+    ERR_VEL,
+    GYRO_BIAS,
+    N_ERROR,
+    N_NOMINAL,
+    POS,
+    QUAT,
+)
 from coax_model.frames import quat_from_R
 from coax_model.kinematics import rot_x, rot_y, rotation_zyx
 from coax_model.samples import ImuSample
-
-from autopilot.flight.estimator.config import EkfConfig
-from autopilot.flight.estimator.kernels import (ERR_ACCEL_BIAS, ERR_BARO_OFFSET, ERR_GYRO_BIAS, ERR_POS, ERR_THETA,
-                                                ERR_VEL, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT)
 
 
 def attitude_from_vectors(f_frd: np.ndarray, m_frd: np.ndarray, declination: float) -> np.ndarray:
@@ -117,7 +127,7 @@ class Aligner:
 
         # Errors of the averaged inputs: accel mean = truth + bias + noise, mag mean = truth + noise.
         J_f = _rotation_jacobian(lambda v: attitude_from_vectors(v, m, decl), f, 1e-4)
-        J_m = _rotation_jacobian(lambda v: attitude_from_vectors(f, v, decl), m, 1e-4 * np.linalg.norm(m))
+        J_m = _rotation_jacobian(lambda v: attitude_from_vectors(f, v, decl), m, 1e-4 * float(np.linalg.norm(m)))
         var_ba = cfg.accel_bias_init_std ** 2
         var_f = var_ba + cfg.accel_noise ** 2 / span
         var_m = cfg.mag_std_gauss ** 2 / self._n_mag

@@ -20,15 +20,26 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
-from coax_model.frames import Home, geodetic_to_ned, wrap_pi
-from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
-
 from autopilot.flight.estimator import kernels
 from autopilot.flight.estimator.alignment import Aligner, Alignment
 from autopilot.flight.estimator.config import EkfConfig, chi2_threshold
-from autopilot.flight.estimator.kernels import (ACCEL_BIAS, BARO_OFFSET, ERR_BARO_OFFSET, ERR_POS, ERR_THETA, ERR_VEL,
-                                                GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT, VEL)
+from autopilot.flight.estimator.kernels import (
+    ACCEL_BIAS,
+    BARO_OFFSET,
+    ERR_BARO_OFFSET,
+    ERR_POS,
+    ERR_THETA,
+    ERR_VEL,
+    GYRO_BIAS,
+    N_ERROR,
+    N_NOMINAL,
+    POS,
+    QUAT,
+    VEL,
+)
 from autopilot.flight.estimator.status import EkfHealth, Estimate, Innovation, SensorHealth, SensorStatus
+from coax_model.frames import Home, geodetic_to_ned, wrap_pi
+from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
 
 _MAX_IMU_RATE_HZ = 2000.0  # sizes the IMU ring buffer
 
@@ -219,7 +230,7 @@ class Ekf:
 
     @property
     def health(self) -> EkfHealth:
-        t_now = self._t if self.aligned else self._aligner.t
+        t_now = self._t if self._aligner is None else self._aligner.t
         return EkfHealth(self.aligned, *(self._records[k].status(t_now) for k in ("gps", "baro", "mag")))
 
     def output_state(self) -> tuple[np.ndarray, np.ndarray]:

@@ -47,7 +47,7 @@ class FlatOutput:
         return yaw if yaw is not None else np.array([self.yaw, self.yaw_rate, self.yaw_acc])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class FlatSamples:
     """n reference samples, the vectorized counterpart of FlatOutput (same frame and units).
 
@@ -59,15 +59,15 @@ class FlatSamples:
     """
 
     derivs: np.ndarray
-    yaw: ArrayLike = (0.0, 0.0, 0.0)
+    yaw: np.ndarray
 
-    def __post_init__(self) -> None:
-        derivs = np.asarray(self.derivs, dtype=float).view()  # locking a view leaves the caller's array writable
+    def __init__(self, derivs: np.ndarray, yaw: ArrayLike = (0.0, 0.0, 0.0)) -> None:
+        derivs = np.asarray(derivs, dtype=float).view()  # locking a view leaves the caller's array writable
         if derivs.ndim != 3 or derivs.shape[1:] != (5, 3):
             raise ValueError(f"derivs must have shape (n, 5, 3), got {derivs.shape}")
-        yaw = np.empty((len(derivs), 3))
-        yaw[:] = self.yaw  # a copy, broadcast from e.g. (yaw, 0, 0)
-        for name, value in (("derivs", derivs), ("yaw", yaw)):
+        yaw_rows = np.empty((len(derivs), 3))
+        yaw_rows[:] = yaw  # a copy, broadcast from e.g. (yaw, 0, 0)
+        for name, value in (("derivs", derivs), ("yaw", yaw_rows)):
             value.flags.writeable = False
             object.__setattr__(self, name, value)
 
@@ -91,7 +91,14 @@ class FlatSamples:
         return out
 
 
-class Trajectory(Protocol):
+class FlatOutputSource(Protocol):
+    """Anything that gives the reference at any time: what a reference plan's leg must provide."""
+
+    def update(self, t: float) -> FlatOutput:
+        """Reference at time t (s); defined for any t."""
+
+
+class Trajectory(FlatOutputSource, Protocol):
     """Interface of a reference trajectory (times in s, from the simulation's t = 0)."""
 
     @property
@@ -101,9 +108,6 @@ class Trajectory(Protocol):
     @property
     def tracking_start(self) -> float:
         """Time (s) from which the path counts as tracked (for error metrics)."""
-
-    def update(self, t: float) -> FlatOutput:
-        """Reference at time t (s); defined for any t."""
 
 
 class TimeTrajectory(ABC):

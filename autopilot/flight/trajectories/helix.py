@@ -56,10 +56,13 @@ class Helix(TimeTrajectory):
     def __post_init__(self) -> None:
         if min(self.radius, self.period, self.ramp_time) <= 0.0:
             raise ValueError("radius, period and ramp_time must be > 0")
-        if self.center is None and self.start_pos is None:
-            raise ValueError("give center and/or start_pos")
         offset = np.array([self.radius, 0.0, 0.0])
-        start = as_vec3(self.start_pos, "start_pos") if self.start_pos is not None else as_vec3(self.center) + offset
+        if self.start_pos is not None:
+            start = as_vec3(self.start_pos, "start_pos")
+        elif self.center is not None:
+            start = as_vec3(self.center) + offset
+        else:
+            raise ValueError("give center and/or start_pos")
         center = as_vec3(self.center, "center") if self.center is not None else start - offset
         center[2] = start[2]
         if not math.isclose(math.hypot(*(start - center)[:2]), self.radius, rel_tol=1e-9, abs_tol=1e-9):

@@ -33,6 +33,6 @@ class Hover(TimeTrajectory):
 
     def sample(self, ts: ArrayLike) -> FlatSamples:
         """References at the times ts (s), shape (n,): pos with zero derivatives."""
-        derivs = np.zeros((len(ts), 5, 3))
+        derivs = np.zeros((len(np.asarray(ts)), 5, 3))
         derivs[:, 0] = self.pos
         return FlatSamples(derivs, (self.yaw, 0.0, 0.0))

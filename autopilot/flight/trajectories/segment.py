@@ -11,7 +11,7 @@ from autopilot.flight.trajectories.flat_output import FlatSamples, TimeTrajector
 from autopilot.flight.trajectories.profiles import PEAK_RATE, ramped_progress
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Segment(TimeTrajectory):
     """Straight move from p0 to p1 (m, world) starting at rest at t0 (s), ending at rest.
 
@@ -24,31 +24,34 @@ class Segment(TimeTrajectory):
     has t_end = t0 and steps its yaw there.
     """
 
-    p0: ArrayLike
-    p1: ArrayLike
+    p0: np.ndarray
+    p1: np.ndarray
     t0: float
     speed: float
     accel: float
-    yaw0: float = 0.0
-    yaw1: float | None = None
+    yaw0: float
+    yaw1: float
     length: float = field(init=False)
     cruise_speed: float = field(init=False)
     ramp_time: float = field(init=False)
     t_end: float = field(init=False)
 
-    def __post_init__(self) -> None:
-        if self.speed <= 0.0 or self.accel <= 0.0:
+    def __init__(self, p0: ArrayLike, p1: ArrayLike, t0: float, speed: float, accel: float, yaw0: float = 0.0,
+                 yaw1: float | None = None) -> None:
+        """p0, p1: anything as_vec3 takes, stored as (3,) arrays; yaw1 None: yaw0."""
+        if speed <= 0.0 or accel <= 0.0:
             raise ValueError("speed and accel must be > 0")
-        p0, p1 = as_vec3(self.p0, "p0"), as_vec3(self.p1, "p1")
-        length = float(np.linalg.norm(p1 - p0))
-        cruise = min(self.speed, float(np.sqrt(self.accel * length / PEAK_RATE)))
-        ramp = PEAK_RATE * cruise / self.accel
-        t_end = self.t0 + (length / cruise + ramp if length > 0.0 else 0.0)
-        derived = {
-            "p0": p0, "p1": p1, "yaw1": self.yaw0 if self.yaw1 is None else self.yaw1,
+        start, end = as_vec3(p0, "p0"), as_vec3(p1, "p1")
+        length = float(np.linalg.norm(end - start))
+        cruise = min(speed, float(np.sqrt(accel * length / PEAK_RATE)))
+        ramp = PEAK_RATE * cruise / accel
+        t_end = t0 + (length / cruise + ramp if length > 0.0 else 0.0)
+        values = {
+            "p0": start, "p1": end, "t0": t0, "speed": speed, "accel": accel,
+            "yaw0": yaw0, "yaw1": yaw0 if yaw1 is None else yaw1,
             "length": length, "cruise_speed": cruise, "ramp_time": ramp, "t_end": t_end,
         }
-        for name, value in derived.items():
+        for name, value in values.items():
             object.__setattr__(self, name, value)
 
     def sample(self, ts: ArrayLike) -> FlatSamples:

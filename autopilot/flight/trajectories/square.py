@@ -50,7 +50,7 @@ class Square(TimeTrajectory):
         corners = np.column_stack([start + self.side * _UNIT_SQUARE, np.full(5, float(self.altitude))])
         legs: list[Segment] = []
         t0 = self.t_start
-        for a, b in zip(corners[:-1], corners[1:]):
+        for a, b in zip(corners[:-1], corners[1:], strict=True):
             legs.append(Segment(a, b, t0, self.speed, self.accel, self.yaw))
             t0 = legs[-1].t_end + self.dwell
         for name, value in (("start", start), ("corners", corners), ("segments", tuple(legs))):

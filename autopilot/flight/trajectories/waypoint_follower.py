@@ -90,11 +90,12 @@ class WaypointFollower:
             vehicle_pos: (3,) vehicle position (m); if None, waypoints count as
                 reached as soon as the reference arrives.
         """
-        if self._segment is None:
+        leg = self._segment
+        if leg is None:
             self.tracking_start = t
-            self._fly_to(0, self.start_pos, self.yaws[0], t)
-        while not self.finished and t >= self._segment.t_end:
-            index, leg = self.current_index, self._segment
+            leg = self._fly_to(0, self.start_pos, self.yaws[0], t)
+        while not self.finished and t >= leg.t_end:
+            index = self.current_index
             if self._leave_time is None:
                 if vehicle_pos is not None and (
                     np.linalg.norm(as_vec3(vehicle_pos, "vehicle_pos") - leg.p1) > self.acceptance_radius
@@ -109,15 +110,16 @@ class WaypointFollower:
                 self.finished = True
                 self.duration = self._leave_time
             else:
-                self._fly_to(index + 1, leg.p1, leg.yaw1, self._leave_time)
-        return self._segment.update(t)
+                leg = self._fly_to(index + 1, leg.p1, leg.yaw1, self._leave_time)
+        return leg.update(t)
 
-    def _fly_to(self, index: int, origin: np.ndarray, yaw0: float, t0: float) -> None:
-        """Start the leg from origin to waypoint index at t0 (s)."""
+    def _fly_to(self, index: int, origin: np.ndarray, yaw0: float, t0: float) -> Segment:
+        """Start the leg from origin to waypoint index at t0 (s); returns it (the new `segment`)."""
         yaw1 = yaw0 + _wrap(self.yaws[index] - yaw0)
         self._segment = Segment(origin, self.waypoints[index], t0, self.speed, self.accel, yaw0, yaw1)
         self.current_index = index
         self._leave_time = None
+        return self._segment
 
 
 def _per_waypoint(value: float | Sequence[float] | None, n: int, name: str) -> np.ndarray:

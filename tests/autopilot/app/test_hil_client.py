@@ -8,12 +8,11 @@ import time
 
 import numpy as np
 
-from autopilot.logger.flight_log import AutopilotLog
-from autopilot.flight.stack import FlightStack
 from autopilot.app.hil_client import HilClient, ScenarioPilot
+from autopilot.flight.stack import FlightStack
+from autopilot.logger.flight_log import AutopilotLog
 from coax_link import wire
 from sitl.core import SimulatorCore
-
 from tests.sitl.simhelpers import AF
 
 TIMEOUT_S = 0.3
@@ -65,7 +64,8 @@ def test_sensor_timeout_is_reported_commands_stop_and_the_client_reconnects():
     sim = RawSim()
     said: list[str] = []
     log = AutopilotLog()
-    client = HilClient((stack := FlightStack(AF, estimator="ekf")), ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port, log=log,
+    stack = FlightStack(AF, estimator="ekf")
+    client = HilClient(stack, ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port, log=log,
                        say=lambda text, file=None: said.append(text), sensor_timeout_s=TIMEOUT_S)
     th = threading.Thread(target=client.run, kwargs={"connect_deadline_s": 5.0, "until_done": False}, daemon=True)
     th.start()
@@ -100,7 +100,8 @@ def test_truth_client_flies_on_the_ground_truth_message():
     sim = RawSim()
     sim.core.plant.state[:8] = [0.3, -0.2, 1.5, 0.05, -0.04, 0.7, 0.02, -0.01]
     sim.core.plant.state[8:11] = [0.1, 0.2, -0.3]
-    client = HilClient((stack := FlightStack(AF, estimator="truth")), ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port,
+    stack = FlightStack(AF, estimator="truth")
+    client = HilClient(stack, ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port,
                        say=lambda *a, **k: None)
     th = threading.Thread(target=client.run, kwargs={"connect_deadline_s": 5.0, "until_done": False}, daemon=True)
     th.start()

@@ -16,8 +16,15 @@ from numpy.polynomial import Polynomial
 
 from autopilot.flight.estimator import Ekf, EkfConfig
 from coax_model.environment import earth_field_ned_gauss, isa_altitude_m, isa_pressure_pa
-from coax_model.frames import (Home, R_from_quat, euler_zyx_from_R, geodetic_to_ned, ned_to_geodetic, quat_from_R,
-                               wrap_pi)
+from coax_model.frames import (
+    Home,
+    R_from_quat,
+    euler_zyx_from_R,
+    geodetic_to_ned,
+    ned_to_geodetic,
+    quat_from_R,
+    wrap_pi,
+)
 from coax_model.kinematics import rotation_zyx
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample
 
@@ -51,7 +58,7 @@ def _ramped(t: np.ndarray, t_on: float, t_off: float, ramp: float) -> tuple[np.n
         s, ds, _ = _step(tau)
         c = np.clip(tau, 0.0, 1.0)
         out.append((ramp * (_STEP_INT(c) + np.maximum(tau - 1.0, 0.0)), s, ds / ramp))
-    return tuple(a - b for a, b in zip(*out))
+    return tuple(a - b for a, b in zip(*out, strict=False))
 
 
 @dataclass(frozen=True)
@@ -173,13 +180,13 @@ def simulate_sensors(truth: Truth, noise: SensorNoise = PAPER, seed: int = 0) ->
     bg, ba = bias(noise.gyro_turn_on, noise.gyro_rw), bias(noise.accel_turn_on, noise.accel_rw)
     gyro = truth.omega_frd + bg + noise.gyro_nd / math.sqrt(dt) * rng.standard_normal((n, 3))
     accel = truth.force_frd + ba + noise.accel_nd / math.sqrt(dt) * rng.standard_normal((n, 3))
-    steps = [[ImuSample(t, a, w)] for t, a, w in zip(truth.t, accel, gyro)]
+    steps = [[ImuSample(t, a, w)] for t, a, w in zip(truth.t, accel, gyro, strict=False)]
     d_baro, d_mag, d_gps = noise.decimation
 
     alt = HOME.alt_m - truth.pos[d_baro - 1::d_baro, 2]
     p = isa_pressure_pa(alt) + noise.baro_pa * rng.standard_normal(len(alt))
     baro_alt = isa_altitude_m(p)
-    for k, pa, ha, a in zip(range(d_baro - 1, n, d_baro), p, baro_alt, alt):
+    for k, pa, ha, a in zip(range(d_baro - 1, n, d_baro), p, baro_alt, alt, strict=False):
         steps[k].append(BaroSample(truth.t[k], float(pa), 15.0 - 0.0065 * float(a), float(ha)))
 
     mag_std = noise.mag_nd / math.sqrt(dt * d_mag)
@@ -197,7 +204,7 @@ def simulate_sensors(truth: Truth, noise: SensorNoise = PAPER, seed: int = 0) ->
     err = white + gm
     vel_err = noise.gps_vel * rng.standard_normal((len(ks), 3))
     eph, epv = math.hypot(noise.gps_h, noise.gps_gm), math.hypot(noise.gps_v, noise.gps_gm)
-    for k, e, ev in zip(ks, err, vel_err):
+    for k, e, ev in zip(ks, err, vel_err, strict=False):
         lat, lon, h = ned_to_geodetic(truth.pos[k - lag] + e, HOME)
         steps[k].append(GpsSample(truth.t[k], lat, lon, h, truth.vel[k - lag] + ev, 3, eph, epv, 10))
     return SensorRun(steps, bg, ba, err, baro_alt - alt)
@@ -251,7 +258,7 @@ def run_ekf(truth: Truth, sensors: SensorRun, config: EkfConfig = CONFIG, every:
             rpy_est = euler_zyx_from_R(R_from_quat(est.quat_ned_frd))
             rpy_true = euler_zyx_from_R(truth.R[k])
             rows.append((truth.t[k], est.pos_ned - truth.pos[k], est.vel_ned - truth.vel[k],
-                         [wrap_pi(a - b) for a, b in zip(rpy_est, rpy_true)],
+                         [wrap_pi(a - b) for a, b in zip(rpy_est, rpy_true, strict=False)],
                          ekf.nees(truth.pos[k], truth.vel[k], truth.quat[k])))
-    t, pos, vel, rpy, nees = (np.array(c) for c in zip(*rows))
+    t, pos, vel, rpy, nees = (np.array(c) for c in zip(*rows, strict=False))
     return RunResult(t, pos, vel, rpy, nees, ekf)

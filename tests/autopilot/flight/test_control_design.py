@@ -3,8 +3,14 @@ import control
 import numpy as np
 import pytest
 
-from autopilot.flight.control.design import (PAPER_Q, PAPER_R, ControllerConfig, closed_loop_eigenvalues,
-                                      design, discretize)
+from autopilot.flight.control.design import (
+    PAPER_Q,
+    PAPER_R,
+    ControllerConfig,
+    closed_loop_eigenvalues,
+    design,
+    discretize,
+)
 from autopilot.flight.control.feedforward import feedforward_constants, feedforward_into
 from coax_model.airframe import load_airframe
 from coax_model.dynamics import hover_input, rigid_qdd

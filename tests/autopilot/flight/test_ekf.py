@@ -16,14 +16,38 @@ import pytest
 from scipy.stats import chi2
 
 from autopilot.flight.estimator import Ekf, SensorHealth, kernels
-from autopilot.flight.estimator.kernels import (ACCEL_BIAS, BARO_OFFSET, ERR_ACCEL_BIAS, ERR_BARO_OFFSET, ERR_GYRO_BIAS,
-                                                ERR_POS, ERR_THETA, ERR_VEL, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT,
-                                                VEL)
+from autopilot.flight.estimator.kernels import (
+    ACCEL_BIAS,
+    BARO_OFFSET,
+    ERR_ACCEL_BIAS,
+    ERR_BARO_OFFSET,
+    ERR_GYRO_BIAS,
+    ERR_POS,
+    ERR_THETA,
+    ERR_VEL,
+    GYRO_BIAS,
+    N_ERROR,
+    N_NOMINAL,
+    POS,
+    QUAT,
+    VEL,
+)
 from coax_model.frames import R_from_quat
 from coax_model.samples import BaroSample, GpsSample
-
-from tests.autopilot.flight.ekf_helpers import (CONFIG, HOME, PAPER, PX4_GAZEBO, FlightPlan, RunResult, make_truth, map_samples, run_ekf,
-                          shift_gps, simulate_sensors, static_motion)
+from tests.autopilot.flight.ekf_helpers import (
+    CONFIG,
+    HOME,
+    PAPER,
+    PX4_GAZEBO,
+    FlightPlan,
+    RunResult,
+    make_truth,
+    map_samples,
+    run_ekf,
+    shift_gps,
+    simulate_sensors,
+    static_motion,
+)
 
 N_RUNS = 20
 ATT_FROM = 5.0  # s: attitude RMS once the yaw has turned (before, tilt and accel turn-on bias are one)
@@ -137,6 +161,7 @@ def test_alignment_reports_the_tilt_an_accel_bias_causes():
 # ---------------------------------------------------------------- flight accuracy and consistency
 
 
+@pytest.mark.slow
 def test_paper_preset_accuracy(paper_runs):
     for sensors, r in paper_runs:
         assert r.rms(r.pos_err[:, :2]) <= 0.5 * raw_gps_rms(sensors)
@@ -150,6 +175,7 @@ def test_paper_preset_accuracy(paper_runs):
         assert (health.gps.rejected, health.baro.rejected, health.mag.rejected) == (0, 0, 0)
 
 
+@pytest.mark.slow
 def test_average_nees_within_chi2_band(paper_runs):
     anees = np.mean([r.nees for _, r in paper_runs], axis=0)  # per time, over the runs
     lo, hi = chi2.ppf([0.025, 0.975], 9 * N_RUNS) / N_RUNS
@@ -157,6 +183,7 @@ def test_average_nees_within_chi2_band(paper_runs):
     assert np.mean((anees >= lo) & (anees <= hi)) >= 0.85
 
 
+@pytest.mark.slow
 def test_estimate_fields(paper_runs):
     sensors, r = paper_runs[0]
     est = r.ekf.estimate
@@ -171,6 +198,7 @@ def test_estimate_fields(paper_runs):
                                        for step in sensors.steps for s in step)
 
 
+@pytest.mark.slow
 def test_gps_delay_compensation(flight, paper_runs):
     sensors, r = paper_runs[0]
     ignored = run_ekf(flight, sensors, replace(CONFIG, gps_delay_s=0.0))
@@ -186,6 +214,7 @@ def test_correlated_gps_error_position_no_worse_than_gps(flight):
         assert r.rms(r.pos_err) <= raw_gps_rms(sensors, slice(0, 3))
 
 
+@pytest.mark.slow
 def test_constant_yaw_tilt_does_not_wander():
     """At constant yaw the tilt, the horizontal accel bias and (through the magnetometer's tilt term)
     the yaw share one barely observable direction. Along it the filter moves its estimate with the

@@ -332,7 +332,7 @@ def test_helix_turns_end_above_start():
 
 def distance_to_edges(point: np.ndarray, corners: np.ndarray) -> float:
     dists = []
-    for a, b in zip(corners[:-1], corners[1:]):
+    for a, b in zip(corners[:-1], corners[1:], strict=False):
         s = np.clip(np.dot(point - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
         dists.append(np.linalg.norm(point - (a + s * (b - a))))
     return min(dists)

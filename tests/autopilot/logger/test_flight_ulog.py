@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from pyulog import ULog
 
+from autopilot.commander.modes import Mode
 from autopilot.flight.estimator.kernels import BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT
 from autopilot.flight.estimator.status import EkfHealth, Estimate, Innovation, SensorHealth, SensorStatus
 from autopilot.logger.flight_ulog import PHASES, TOPICS, FlightUlog, read_flight, write_flight
-from autopilot.commander.modes import Mode
 from coax_model import frames
 from coax_model.airframe import load_airframe
 from coax_model.frames import Home

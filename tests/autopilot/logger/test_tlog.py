@@ -38,7 +38,7 @@ def _read(path) -> list:
 
 def _assert_same(got, sent) -> None:
     assert [m.get_type() for m in got] == [m.get_type() for _, m in sent]
-    for msg, (t_us, orig) in zip(got, sent):
+    for msg, (t_us, orig) in zip(got, sent, strict=False):
         assert msg._timestamp == pytest.approx(t_us * 1e-6, abs=1e-6)
         assert msg.get_srcSystem() == 1
         for name in orig.get_fieldnames():

@@ -76,7 +76,7 @@ def written(tmp_path_factory):
             n = 50 + 10 * k
             rows = _samples(TOPICS[key], n, rng)
             times[key] = 2_000 + np.arange(n, dtype=np.uint64) * (1_000 + k)
-            for i, (t, row) in enumerate(zip(times[key], rows)):
+            for i, (t, row) in enumerate(zip(times[key], rows, strict=False)):
                 # alternate numpy and list inputs; numpy only where its dtype is lossless
                 values = row.astype(float) if i % 2 and key[0] == "vehicle_attitude" else list(row)
                 topic.write(int(t), values)
@@ -188,6 +188,7 @@ while True:
 """
 
 
+@pytest.mark.slow  # starts a writer process and kills it
 def test_killed_writer_leaves_log_up_to_last_second(tmp_path):
     path = tmp_path / "killed.ulg"
     child = subprocess.Popen([sys.executable, "-c", _CHILD, str(path)], cwd=REPO,

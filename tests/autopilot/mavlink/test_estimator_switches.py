@@ -2,8 +2,8 @@
 preflight check; switching it back on fuses it again."""
 from autopilot.app.compose import build_vehicle
 from autopilot.mavlink.params import ParamStore
-from coax_model.airframe import load_airframe
 from coax_link.wire import quantize_samples
+from coax_model.airframe import load_airframe
 from sitl.core import SimulatorCore
 
 AF = load_airframe()

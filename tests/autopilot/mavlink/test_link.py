@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.mavlink.link import API, GCS
 from autopilot.commander.modes import Mode
+from autopilot.mavlink.link import API, GCS
 from coax_model.frames import enu_to_ned, ned_to_geodetic
 from tests.autopilot.mavlink.linkloop import LinkLoop
 
@@ -42,7 +42,8 @@ def test_heartbeat_streams_and_their_rates_are_in_sim_time(loop):
     assert (hb.type, hb.autopilot, hb.get_srcSystem(), hb.get_srcComponent()) == (M.MAV_TYPE_COAXIAL, 12, 1, 1)
     assert hb.base_mode & 1 and not hb.base_mode & 128 and hb.system_status == M.MAV_STATE_STANDBY
     assert Mode.from_custom_mode(hb.custom_mode) is Mode.HOLD  # PX4 boots in Hold (AUTO.LOITER)
-    n_att = {link: sum(1 for _, l, m in loop.received if l == link and m.get_type() == "ATTITUDE") for link in (GCS, API)}
+    n_att = {link: sum(1 for _, lk, m in loop.received if lk == link and m.get_type() == "ATTITUDE")
+             for link in (GCS, API)}
     assert n_att[GCS] == pytest.approx(75, abs=3) and n_att[API] == pytest.approx(500, abs=5)  # 15 / 100 Hz
     ess = loop.take("EXTENDED_SYS_STATE")[-1]
     assert ess.landed_state == M.MAV_LANDED_STATE_ON_GROUND

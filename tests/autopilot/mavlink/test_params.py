@@ -9,8 +9,16 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.flight.control.design import ControllerConfig, LqrWeights
 from autopilot.flight.state_estimate import AidingConfig
-from autopilot.mavlink.params import (BURST, PARAM_DEFS, PARAM_OWNERS, ParamProtocol, ParamStore, decode_value,
-                                      default_params_path, encode_value)
+from autopilot.mavlink.params import (
+    BURST,
+    PARAM_DEFS,
+    PARAM_OWNERS,
+    ParamProtocol,
+    ParamStore,
+    decode_value,
+    default_params_path,
+    encode_value,
+)
 from autopilot.parameters import INERT_PREFIX, INT32, REAL32, ParamDef, collect, configured, declared, param_values
 from coax_link.wire import new_mavlink, pack
 

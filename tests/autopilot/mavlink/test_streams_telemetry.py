@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.modes import Mode
 from autopilot.mavlink import telemetry
 from autopilot.mavlink.commands import command_params
 from autopilot.mavlink.messages import CAPABILITIES, protocol_version
 from autopilot.mavlink.streams import API_RATES_HZ, GCS_RATES_HZ, Streams
-from autopilot.commander.modes import Mode
-from coax_model import frames
 from coax_link import wire
+from coax_model import frames
 from coax_model.samples import GpsSample
 
 M = mavlink
@@ -58,7 +58,9 @@ def snapshot(**kw):
     home = frames.Home()
     lat, lon, alt = frames.ned_to_geodetic(pos, home)
     base = dict(t=12.3456, pos_ned=pos, vel_ned=vel, quat=quat, euler=euler, omega_frd=omega, lat_deg=lat,
-                lon_deg=lon, alt_amsl_m=alt, home=home, origin=home, armed=True, base_mode=1 | 128, custom_mode=Mode.HOLD.custom_mode,
+                lon_deg=lon, alt_amsl_m=alt, home=home, origin=home, armed=True,
+                base_mode=M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_SAFETY_ARMED,
+                custom_mode=Mode.HOLD.custom_mode,
                 landed_state=M.MAV_LANDED_STATE_IN_AIR, sensors_healthy=dict(gyro=True, accel=True, mag=True, baro=True,
                                                                             gps=True),
                 armable=False, gps=GpsSample(12.3, lat, lon, alt, vel, 3, 0.5, 0.8, 12),

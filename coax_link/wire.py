@@ -79,8 +79,7 @@ CH_ROTOR1, CH_ROTOR2, CH_TAU_P, CH_TAU_R = 0, 1, 2, 3
 
 SERVO_ENCODER_NAME = "SERVO_ENC"  # DEBUG_VECT.name of the hinge-encoder message
 
-UINT16_MAX = 65535  # BATTERY_STATUS.voltages: unknown / no such cell
-GPS_UNKNOWN_U16 = UINT16_MAX  # eph/epv/cog unknown
+UINT16_MAX = 65535  # MAVLink's "unknown" in uint16 fields (BATTERY_STATUS.voltages, GPS eph/epv/cog)
 INT16_MAX = 32767  # BATTERY_STATUS.temperature: unknown
 UNKNOWN = -1  # BATTERY_STATUS current_battery, current_consumed, energy_consumed, battery_remaining
 
@@ -217,8 +216,8 @@ def quantize_baro(s: BaroSample) -> BaroSample:
 # --- HIL_GPS (#113) --------------------------------------------------------------------------
 def _u16_cm(x_m: float) -> int:
     if not math.isfinite(x_m):
-        return GPS_UNKNOWN_U16
-    return _clip_int(x_m * 100.0, 0, GPS_UNKNOWN_U16 - 1)
+        return UINT16_MAX
+    return _clip_int(x_m * 100.0, 0, UINT16_MAX - 1)
 
 
 def encode_hil_gps(s: GpsSample) -> mavlink.MAVLink_hil_gps_message:
@@ -232,8 +231,8 @@ def _hil_gps_fields(s: GpsSample) -> tuple:
     delivery time (sim time; Gazebo sends UTC here, PX4 only logs it). id 0, yaw 0 (none)."""
     v = s.vel_ned
     vn, ve, vd = (_clip_int(x * 100.0, *_INT16) for x in (v[0], v[1], v[2]))
-    speed = _clip_int(math.hypot(v[0], v[1]) * 100.0, 0, GPS_UNKNOWN_U16 - 1)
-    cog = GPS_UNKNOWN_U16 if speed == 0 else int(round(math.degrees(math.atan2(v[1], v[0])) * 100.0)) % 36000
+    speed = _clip_int(math.hypot(v[0], v[1]) * 100.0, 0, UINT16_MAX - 1)
+    cog = UINT16_MAX if speed == 0 else int(round(math.degrees(math.atan2(v[1], v[0])) * 100.0)) % 36000
     return (time_usec(s.t), int(s.fix_type), int(round(s.lat_deg * 1e7)), int(round(s.lon_deg * 1e7)),
             int(round(s.alt_m * 1000.0)), _u16_cm(s.eph_m), _u16_cm(s.epv_m), speed, vn, ve, vd, cog,
             min(int(s.satellites), 255), 0, 0)
@@ -241,7 +240,7 @@ def _hil_gps_fields(s: GpsSample) -> tuple:
 
 def decode_hil_gps(msg: Message) -> GpsSample:
     def m(u16: int) -> float:
-        return math.nan if u16 == GPS_UNKNOWN_U16 else u16 / 100.0
+        return math.nan if u16 == UINT16_MAX else u16 / 100.0
     return GpsSample(_t(msg.time_usec), msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0,
                      np.array([msg.vn, msg.ve, msg.vd]) / 100.0, msg.fix_type, m(msg.eph), m(msg.epv),
                      msg.satellites_visible)

@@ -29,7 +29,10 @@ from coax_sim.split import merge_logs
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
            "offboard_helix": "offboard_helix"}
 SETTLE_S = 5.0  # the tracking window starts this long after the takeoff, s
-HOLD_RADIUS_M = 0.2  # "held" = within this of the hover point
+# "held" = within this of the hover point: the paper GPS's horizontal noise (0.3 m). On the EKF the
+# vehicle holds where its GPS-limited estimate puts the point: offsets of 0.13 m (5 cm jitter) over a
+# 12 s hold are seen, so a 0.2 m ball measured the noise realisation, not the hold.
+HOLD_RADIUS_M = 0.3
 SCRIPT_WALL_S = 900.0  # backstop on a script's process (its own deadlines are in sim time)
 
 
@@ -97,7 +100,7 @@ class PathCheck:
     max_m: float  # largest distance to the planned flight (climb and descent included), airborne
     at_alt_s: float  # time spent nearest to the scenario's path
     alt_err_m: float  # altitude over the first 5 s of hovering (|v_up| < 5 cm/s) minus the planned one
-    held_s: float  # longest time spent continuously within 0.2 m of the path's last point
+    held_s: float  # longest time spent continuously within HOLD_RADIUS_M of the path's last point
     landed: bool  # on the ground at the end (CoM within 3 cm of its resting height)
     disarmed: bool  # rotors stopped at the end
 

@@ -36,7 +36,7 @@ def _run(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from autopilot.app.compose import GcsLoop, build_vehicle
+    from autopilot.app.compose import MavlinkPilot, build_vehicle
     from autopilot.app.hil_client import HilClient, Pilot, ScenarioPilot
     from autopilot.app.warmup import warm_up
     from autopilot.flight.stack import FlightStack
@@ -72,7 +72,7 @@ def _run(args: argparse.Namespace) -> int:
             tlog = TlogWriter(Path(args.log_dir) / "gcs.tlog")
             tap = lambda link, data: tlog.write(data, time.time_ns() // 1000) if link == GCS else None  # noqa: E731
         endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host, tap=tap)
-        pilot = GcsLoop(vehicle, module, endpoints)
+        pilot = MavlinkPilot(vehicle, module, endpoints)
     log = None
     if args.log_dir:
         from autopilot.logger.flight_ulog import FlightUlog

@@ -67,19 +67,18 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
         if stack.estimator is not None:
             stack.estimator.set_fusion(configured(AidingConfig, params))
 
+    commander_params = frozenset(d.name for d in declared(CommanderConfig))
+    navigator_params = frozenset(d.name for d in declared(NavigatorConfig))
+
     def changed(name: str, _value: Value) -> None:
+        """A parameter set reaches the module that owns it (the one way a change is applied)."""
         if name in CONTROLLER_PARAMS:
             stack.controller.redesign(airframe, controller_config(params, base))
         elif name in AIDING_PARAMS:
             fusion()
         elif name in BATTERY_PARAMS:
             battery.config = configured(BatteryConfig, params)
-
-    commander_params = frozenset(d.name for d in declared(CommanderConfig))
-    navigator_params = frozenset(d.name for d in declared(NavigatorConfig))
-
-    def reconfigure(name: str, _value: Value) -> None:
-        if name in commander_params:
+        elif name in commander_params:
             commander.config = configured(commander.config, params)
         elif name in navigator_params:
             navigator.config = configured(navigator.config, params)
@@ -88,11 +87,10 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
 
     params.add_validator(check)
     params.subscribe(changed)
-    params.subscribe(reconfigure)
     return commander, module
 
 
-class GcsLoop:
+class MavlinkPilot:
     """The vehicle as the lockstep client's pilot, with its UDP links (``endpoints``: link id
     -> UdpEndpoint): per step the links are read and handled, the commander steps, the module
     runs its streams and the queued messages go out. Runs until stopped (``done`` never)."""

@@ -42,7 +42,7 @@ SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts
 
 class Pilot(Protocol):
     """What flies the stack each step: a scenario script (``ScenarioPilot``), or the MAVLink
-    vehicle (``autopilot.app.compose.GcsLoop``)."""
+    vehicle (``autopilot.app.compose.MavlinkPilot``)."""
 
     def step(self, t: float, samples: list) -> np.ndarray:
         """The command for the period starting at t (s); ``samples`` were handled already."""

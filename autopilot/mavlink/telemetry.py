@@ -22,6 +22,7 @@ from autopilot.mavlink.messages import (
     protocol_version,
     sw_version,
 )
+from coax_link.wire import UINT16_MAX
 from coax_model import frames
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
 from coax_model.samples import GpsSample
@@ -37,7 +38,6 @@ CONTROL_BITS = (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_
                 | S.MAV_SYS_STATUS_AHRS | S.MAV_SYS_STATUS_SENSOR_BATTERY)
 PREARM_CHECK = S.MAV_SYS_STATUS_PREARM_CHECK  # 2^28: MAVSDK's is_armable
 EXTENSION_USED = S.MAV_SYS_STATUS_EXTENSION_USED  # 2^31, as PX4 sets it
-UINT16_MAX = 65535  # also MAVLink's "unknown" in uint16 fields (eph, epv, vel, cog, total)
 
 
 @dataclass(frozen=True)

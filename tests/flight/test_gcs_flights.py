@@ -31,7 +31,7 @@ def test_takeoff_and_hover_fly_at_the_same_time_on_two_instances(tmp_path):
         takeoff, hover = takeoff.result(), hover.result()
     assert abs(takeoff["takeoff_alt_err_m"]) < 0.3
     assert abs(hover["takeoff_alt_err_m"]) < 0.3
-    assert hover["held_s"] >= 10.0  # held within 0.2 m of the hover point for 10 s
+    assert hover["held_s"] >= 10.0  # held within HOLD_RADIUS_M (0.3 m) of the hover point for 10 s
 
 
 def test_square_mission_stays_in_its_corridor(tmp_path):

@@ -22,7 +22,7 @@ test: lint
 	$(BIN)/python -m pytest tests -n 2 --dist loadfile
 
 test-fast: $(STAMP)  # the inner loop: no process starts, no whole flights
-	$(BIN)/python -m pytest tests -m "not slow" -n 2
+	$(BIN)/python -m pytest tests -m "not slow" -n 2 --dist loadfile
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -37,14 +37,18 @@ UNREPEATABLE = ("truth/split",)
 
 
 def cpu_model() -> str:
-    """The host CPU's model name: numba compiles for it, so bit-identity is promised on it."""
+    """The host CPU: its model name and a digest of its feature flags. numba compiles for the
+    host (vector widths, FMA), so bit-identity is promised only on the same CPU."""
+    name, flags = platform.processor(), ""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+            if line.startswith("model name") and name == platform.processor():
+                name = line.split(":", 1)[1].strip()
+            elif line.startswith("flags") and not flags:
+                flags = line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor()
+    return f"{name} [{hashlib.sha256(flags.encode()).hexdigest()[:12]}]"
 
 
 def digest(data) -> str:

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from autopilot.flight.control.design import closed_loop_eigenvalues, design
+from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design
 from autopilot.parameters import param_values
 from coax_cli.command import run_command
 from coax_cli.flight_flags import CONTROLLER_FLAGS, DESIGN_FLAGS, SCENARIO_FLAGS, add_estimator_flag
@@ -55,6 +55,11 @@ def _run(args: argparse.Namespace) -> int:
     if proto != "tcp" or not host or not port.isdigit():
         raise ValueError(f"--sim must look like tcp:HOST:PORT, got {sim!r}")
     ctl = CONTROLLER_FLAGS.build(args)
+    by_param = [f"--no-{f}" for f in ("feedforward", "integral") if getattr(ctl, f) != getattr(ControllerConfig(), f)]
+    if by_param and not args.scenario:  # the vehicle's controller follows COAX_FF_EN / COAX_INT_EN
+        raise ValueError(f"{' and '.join(by_param)} only set a --scenario flight's controller; the MAVLink "
+                         "vehicle follows its parameters COAX_FF_EN and COAX_INT_EN (set them from the "
+                         "ground station or in --params-file)")
     endpoints: dict[int, UdpEndpoint] = {}
     tap = None
     pilot: Pilot

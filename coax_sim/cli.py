@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+from autopilot.flight.control.design import ControllerConfig
 from autopilot.parameters import param_values
 from coax_cli.command import run_command
 from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS, add_estimator_flag
@@ -64,6 +65,9 @@ def _fly(args: argparse.Namespace) -> int:
                          "in split mode")
     if args.via == "mavsdk" and args.mode != "split":
         raise ValueError("--via mavsdk needs --mode split (MAVSDK talks to the autopilot process)")
+    if args.via == "mavsdk" and ctl != ControllerConfig():
+        raise ValueError("--no-feedforward, --no-integral and --delay-samples set the controller of a scripted "
+                         "flight; through MAVSDK the vehicle follows its parameters (COAX_FF_EN, COAX_INT_EN)")
     out.mkdir(parents=True, exist_ok=True)
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
     if args.via == "mavsdk":

@@ -12,3 +12,4 @@ def test_controller_flags_without_a_scenario_are_refused_in_one_line(flag, capsy
     assert code == 2
     assert err.count("\n") == 1 and flag in err and "COAX_FF_EN" in err
     assert not (tmp_path / "p.json").exists()  # nothing stored
+

@@ -33,7 +33,7 @@ from autopilot.flight.state_estimate import TruthStateSource
 from autopilot.logger.flight_log import AutopilotLog
 from coax_link import wire
 from coax_model.frames import Home
-from coax_model.samples import BatterySample, ServoSample
+from coax_model.samples import ServoSample
 from coax_sim.scenarios import ScenarioDriver
 
 PROGRESS_S = 10.0  # sim seconds between progress lines
@@ -198,8 +198,7 @@ class HilClient:
                 self.stack.set_truth(*truth.state())
         if self.log is not None:
             for s in samples:
-                if type(s) is not BatterySample:  # the sensor log has no battery topic
-                    self.log.add_sample(s)
+                self.log.add_sample(s)
         cmd = self.last_cmd = self.pilot.step(t, samples)
         armed = self.stack.arming.armed
         if truth is not None:

@@ -61,7 +61,7 @@ from autopilot.logger.ulog import LogLevel, UlogWriter
 from coax_model import frames
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
-from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
+from coax_model.samples import BaroSample, BatterySample, GpsSample, ImuSample, MagSample, ServoSample
 
 if TYPE_CHECKING:
     from coax_sim.runner import FlightData
@@ -107,10 +107,12 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                          ("baro_pressure_pa", "float")],
     "sensor_mag": [("x", "float"), ("y", "float"), ("z", "float")],
     "coax_hinge_encoder": [("theta_p", "double"), ("theta_r", "double")],
+    "battery_status": [("voltage_v", "float"), ("current_a", "float"), ("discharged_mah", "float"),
+                       ("remaining", "float")],
 }
 _NAN7 = [math.nan] * 7
 
-SensorSample = ImuSample | GpsSample | BaroSample | MagSample | ServoSample  # what the log records (no battery topic)
+SensorSample = ImuSample | GpsSample | BaroSample | MagSample | ServoSample | BatterySample  # what the log records
 TopicWrite = Callable[[int, Sequence[float]], None]  # a topic's ``write``: (timestamp µs, flat field values)
 
 
@@ -150,7 +152,7 @@ class FlightUlog:
         self._status: tuple[str, Mode | None] | None = None
         self._by_type: dict[type, Callable[[Any], None]] = {  # the writer of each sample type
             ImuSample: self._imu, GpsSample: self._gps, BaroSample: self._baro, MagSample: self._mag,
-            ServoSample: self._servo}
+            ServoSample: self._servo, BatterySample: self._battery}
 
     # ---------------------------------------------------------------- per step
     def step(self, t: float, truth: np.ndarray | None, estimate: np.ndarray, reference: np.ndarray,
@@ -222,6 +224,9 @@ class FlightUlog:
         ts = _us(s.t)
         self._w["vehicle_gps_position"](ts, [ts - _us(self._gps_delay), s.lat_deg, s.lon_deg, s.alt_m,
                                              *s.vel_ned.tolist(), s.eph_m, s.epv_m, s.fix_type, s.satellites])
+
+    def _battery(self, s: BatterySample) -> None:
+        self._w["battery_status"](_us(s.t), [s.voltage_v, s.current_a, s.used_mah, s.remaining])
 
     def _baro(self, s: BaroSample) -> None:
         self._w["vehicle_air_data"](_us(s.t), [s.pressure_alt_m, s.temperature_c, s.pressure_pa])

@@ -16,7 +16,7 @@ from coax_model import frames
 from coax_model.airframe import load_airframe
 from coax_model.frames import Home
 from coax_model.kinematics import rotation_zyx
-from coax_model.samples import MagSample, ServoSample
+from coax_model.samples import BatterySample, MagSample, ServoSample
 from coax_sim.runner import fly
 
 AF = load_airframe()
@@ -26,7 +26,7 @@ PER_STEP = ("vehicle_local_position_groundtruth", "vehicle_attitude_groundtruth"
             "vehicle_local_position", "vehicle_attitude", "coax_state_estimate", "trajectory_setpoint",
             "coax_reference", "coax_actuator_command", "coax_actuator_applied")
 LIVE_ONLY = ("estimator_states", "estimator_innovations", "estimator_innovation_variances",
-             "estimator_innovation_test_ratios", "sensor_mag", "coax_hinge_encoder")
+             "estimator_innovation_test_ratios", "sensor_mag", "coax_hinge_encoder", "battery_status")
 
 
 def f32(a) -> np.ndarray:
@@ -167,6 +167,7 @@ def test_live_recorder_estimator_mag_encoders_params_text(tmp_path):
             log.estimator(t, _estimate(t, k))
             log.sensor(MagSample(t, np.array([0.2, 0.0, 0.4])))
             log.sensor(ServoSample(t, np.array([0.01, -0.02])))
+            log.sensor(BatterySample(t, 12.1 - 0.1 * k, 11.4, 3.2 * k, 1.0 - 0.01 * k))
         log.param("MPC_XY_VEL_MAX", 3.0)
         log.text(0.5, 4, "GPS glitch")
         with pytest.raises(TypeError, match="not a sensor sample"):
@@ -191,6 +192,9 @@ def test_live_recorder_estimator_mag_encoders_params_text(tmp_path):
     np.testing.assert_array_equal(cols(ratio, "gps_hpos", 2)[3], f32([0.03, 0.03]))
     np.testing.assert_array_equal(topics["sensor_mag"]["z"], f32([0.4] * 5))
     np.testing.assert_array_equal(topics["coax_hinge_encoder"]["theta_r"], [-0.02] * 5)
+    bat = topics["battery_status"]  # PX4's topic, from the simulator's BATTERY_STATUS
+    np.testing.assert_array_equal(bat["voltage_v"], f32(12.1 - 0.1 * np.arange(5)))
+    np.testing.assert_array_equal(bat["discharged_mah"], f32(3.2 * np.arange(5)))
     status = topics["vehicle_status"]
     np.testing.assert_array_equal(status["nav_state"], [255, 4])  # written on change; 4: AUTO_LOITER
     assert ulog.changed_parameters == [(400_000, "MPC_XY_VEL_MAX", 3.0)]

@@ -32,6 +32,8 @@ from coax_model.frames import Home
 CONTROLLER_PARAMS = frozenset(d.name for d in declared(ControllerConfig))  # a change needs a new LQR design
 AIDING_PARAMS = frozenset(d.name for d in declared(AidingConfig))
 BATTERY_PARAMS = frozenset(d.name for d in declared(BatteryConfig))
+COMMANDER_PARAMS = frozenset(d.name for d in declared(CommanderConfig))
+NAVIGATOR_PARAMS = frozenset(d.name for d in declared(NavigatorConfig))
 
 
 def controller_config(params: Mapping[str, Value], base: ControllerConfig = ControllerConfig()) -> ControllerConfig:
@@ -67,9 +69,6 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
         if stack.estimator is not None:
             stack.estimator.set_fusion(configured(AidingConfig, params))
 
-    commander_params = frozenset(d.name for d in declared(CommanderConfig))
-    navigator_params = frozenset(d.name for d in declared(NavigatorConfig))
-
     def changed(name: str, _value: Value) -> None:
         """A parameter set reaches the module that owns it (the one way a change is applied)."""
         if name in CONTROLLER_PARAMS:
@@ -78,9 +77,9 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
             fusion()
         elif name in BATTERY_PARAMS:
             battery.config = configured(BatteryConfig, params)
-        elif name in commander_params:
+        elif name in COMMANDER_PARAMS:
             commander.config = configured(commander.config, params)
-        elif name in navigator_params:
+        elif name in NAVIGATOR_PARAMS:
             navigator.config = configured(navigator.config, params)
 
     fusion()

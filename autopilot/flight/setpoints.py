@@ -27,6 +27,7 @@ from autopilot.flight.trajectories import (
     Segment,
     TimeTrajectory,
 )
+from coax_model.frames import wrap_pi
 
 BRAKE_MIN_S = 1.0  # shortest stop or turn in place, s
 TURN_RATE = 0.5  # mean yaw rate of a turn in place, rad/s
@@ -173,7 +174,7 @@ class ReferencePlan:
         and where (m, W) the reference arrives."""
         t0, p0, yaw0 = self.stop(t, accel)
         p1 = np.where(np.isnan(p1), p0, np.asarray(p1, dtype=float))
-        yaw1 = yaw0 if yaw1 is None else yaw0 + (yaw1 - yaw0 + math.pi) % (2 * math.pi) - math.pi
+        yaw1 = yaw0 if yaw1 is None else yaw0 + wrap_pi(yaw1 - yaw0)
         d = p1 - p0
         length, horiz, vert = float(np.linalg.norm(d)), float(np.linalg.norm(d[:2])), abs(float(d[2]))
         leg: Blend | Segment
@@ -264,7 +265,7 @@ class SetpointTracker:
         else:
             u = -(w**3 * (x[2] - a_ff) + 3 * w**2 * x[3] + 3 * w * x[4])
         y = self._yaw
-        e_yaw = (y[0] - self.yaw + math.pi) % (2 * math.pi) - math.pi
+        e_yaw = wrap_pi(y[0] - self.yaw)
         u_yaw = -(w**3 * e_yaw + 3 * w**2 * y[1] + 3 * w * y[2])
         x[:4] += h * x[1:].copy()
         x[4] += h * u

@@ -34,16 +34,15 @@ class FlightStack:
     """One vehicle's flight logic. Commands are [tau_p, tau_r, w1, w2] (N m, N m, rad/s)."""
 
     def __init__(self, airframe: Airframe, controller: ControllerConfig = ControllerConfig(),
-                 commander: CommanderConfig = CommanderConfig(), estimator: str = "truth",
-                 home: Home = Home()):
+                 estimator: str = "truth", home: Home = Home()):
         if estimator not in ESTIMATORS:
             raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
         self.airframe = airframe
         self.controller = LqrController(airframe, controller)
         d = self.controller.design
         self.estimator = EkfStateSource(airframe, d.A, d.B, home) if estimator == "ekf" else None
-        self.arming = ArmStateMachine(commander)
-        self.land_detector = LandDetector(airframe.rest_height, commander)
+        self.arming = ArmStateMachine()  # CommanderConfig's defaults until configure_commander
+        self.land_detector = LandDetector(airframe.rest_height)
         self.plan = ReferencePlan(dt=self.controller.dt)
         self._w_hover = hover_input(airframe)[2]
         self.q = np.zeros(8)
@@ -118,13 +117,12 @@ class FlightStack:
             t_from = seg.t_end
         self.plan.append(t_from, traj)
 
-    def land(self, t: float, speed: float | None = None) -> bool:
-        """Stop, then descend at speed (m/s; default MPC_LAND_SPEED) until the land detector
-        fires and the arming state machine disarms."""
+    def land(self, t: float) -> bool:
+        """Stop, then descend at MPC_LAND_SPEED until the land detector fires and the arming
+        state machine disarms."""
         if not self.arming.land():
             return False
-        speed = self.arming.config.land_speed if speed is None else speed
-        self.plan.land(t, self.airframe.rest_height - 0.1, speed)
+        self.plan.land(t, self.airframe.rest_height - 0.1, self.arming.config.land_speed)
         return True
 
     def take_over(self) -> bool:

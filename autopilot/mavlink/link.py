@@ -160,7 +160,7 @@ class MavlinkModule:
         mask = msg.type_mask
         rot = np.eye(3)
         if msg.coordinate_frame == M.MAV_FRAME_BODY_NED:  # vectors in NED turned by the heading
-            yaw = self.snapshot(t, estimator=False).euler[2]
+            yaw = frames.euler_ned_from_paper(*self.commander.stack.q[3:6])[2]
             c, s = math.cos(yaw), math.sin(yaw)
             rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         vec = lambda *v: rot @ np.array(v, dtype=float)  # noqa: E731

@@ -58,7 +58,7 @@ class OffboardMode(MissionBlock):
                 stack.arming.takeoff()
             if stack.phase is Phase.FLYING:
                 if tracker is None:
-                    tracker = SetpointTracker(self.reference(), nav.t, stack.plan.dt or 0.004)
+                    tracker = SetpointTracker(self.reference(), nav.t, stack.controller.dt)
                     stack.plan.replace(nav.t, tracker)
                 tracker.set_target(sp.pos, sp.vel, sp.acc, sp.yaw, c.xy_vel_max_mps, c.climb_max_mps,
                                    c.descent_max_mps)

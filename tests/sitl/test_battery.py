@@ -9,16 +9,11 @@ from coax_model.airframe import load_airframe
 from coax_model.dynamics import hover_input
 from coax_model.samples import BatterySample
 from sitl.core import SimulatorCore
+from tests.battery_checks import hover_current_a
 
 AF = load_airframe()
 PACK = AF.battery
 HOVER = hover_input(AF)
-
-
-def hover_current_a(af=AF) -> float:
-    """Avionics plus hover power per kg times the mass, drawn at the full pack voltage."""
-    b = af.battery
-    return (b.avionics_w + b.hover_w_per_kg * af.total_mass) / (b.cells * b.v_charged)
 
 
 def run(core, seconds, cmd=HOVER, armed=True) -> list[BatterySample]:
@@ -34,7 +29,7 @@ def run(core, seconds, cmd=HOVER, armed=True) -> list[BatterySample]:
 def test_hover_current_is_plausible_for_the_airframes_mass():
     core = SimulatorCore(AF, sensors=False)
     run(core, 1.0)  # the rotors reach hover speed
-    hover_a = hover_current_a()
+    hover_a = hover_current_a(AF)
     assert core.battery.current_a == pytest.approx(hover_a, rel=1e-3)
     assert 100.0 < (core.battery.current_a * PACK.cells * PACK.v_charged - PACK.avionics_w) / AF.total_mass < 250.0
     assert 10.0 < PACK.capacity_mah / 1000.0 / hover_a * 60.0 < 40.0  # minutes of hover on a full pack
@@ -47,7 +42,7 @@ def test_the_current_follows_the_rotor_states_not_the_command():
     core.sensor_step(want_truth=False)
     w = core.state[16:18]
     assert w.max() < 0.5 * HOVER[2]
-    assert core.battery.current_a < 0.2 * hover_current_a()
+    assert core.battery.current_a < 0.2 * hover_current_a(AF)
     b = PACK
     p = b.avionics_w + b.hover_w_per_kg * AF.total_mass * 0.5 * float(np.sum((w / HOVER[2]) ** 3))
     assert core.battery.current_a == pytest.approx(p / (b.cells * b.v_charged), rel=1e-12)
@@ -58,7 +53,7 @@ def test_charge_drawn_and_voltage_under_load():
     run(core, 1.0)
     used0 = core.battery.used_mah
     samples = run(core, 10.0)
-    hover_a = hover_current_a()
+    hover_a = hover_current_a(AF)
     assert core.battery.used_mah - used0 == pytest.approx(hover_a * 10.0 / 3.6, rel=1e-3)
     s = samples[-1]
     soc = 1.0 - s.used_mah / PACK.capacity_mah
@@ -98,7 +93,7 @@ def test_an_empty_pack_flies_on_and_changes_nothing_else():
             core.advance()
         assert np.array_equal(full.state, empty.state)
     assert empty.battery.remaining == 0.0
-    drop = PACK.v_load_drop * empty.battery.current_a / hover_current_a()
+    drop = PACK.v_load_drop * empty.battery.current_a / hover_current_a(AF)
     assert empty.battery.voltage_v == pytest.approx(PACK.cells * (PACK.v_empty - drop))
 
 

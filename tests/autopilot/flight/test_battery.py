@@ -11,6 +11,7 @@ from coax_model.airframe import load_airframe
 from coax_model.dynamics import hover_input
 from coax_model.samples import BatterySample
 from sitl.battery import BatteryModel
+from tests.battery_checks import hover_current_a
 
 AF = load_airframe()
 W_HOVER = float(hover_input(AF)[2])
@@ -33,7 +34,7 @@ def test_remaining_follows_a_known_hover_drain():
     model = BatteryModel(AF.battery, AF.total_mass, W_HOVER)
     model.update(0.0, 0.0, 0.0)
     pack = AF.battery
-    hover_a = (pack.avionics_w + pack.hover_w_per_kg * AF.total_mass) / (pack.cells * pack.v_charged)
+    hover_a = hover_current_a(AF)
     r_pack = pack.cells * pack.v_load_drop / hover_a  # the simulator's sag as a resistance
     est = BatteryEstimator(dataclasses.replace(CFG, r_internal=r_pack))
     fly(model, est, 300.0, W_HOVER)

@@ -259,7 +259,7 @@ def test_at_rest_60s_no_divergence_and_biases_converge():
     assert abs(sensors.accel_bias[-1, 2]) > 0.1
     assert est.accel_bias_frd[2] == pytest.approx(sensors.accel_bias[-1, 2], abs=0.02)
     # horizontal accel bias is unobservable at rest: it stays within its (large) reported sigma
-    assert (np.abs(est.accel_bias_frd[:2] - sensors.accel_bias[-1, :2]) < 3 * sigma[12:14]).all()
+    assert (np.abs(est.accel_bias_frd[:2] - sensors.accel_bias[-1, :2]) < 3 * sigma[ERR_ACCEL_BIAS][:2]).all()
 
 
 # ---------------------------------------------------------------- gating, health, timeouts

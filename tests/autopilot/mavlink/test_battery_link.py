@@ -10,6 +10,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.modes import Mode
 from tests.autopilot.mavlink.linkloop import LinkLoop
+from tests.battery_checks import hover_current_a
 
 M = mavlink
 
@@ -18,12 +19,6 @@ def command(loop, cmd, *p):
     t0 = loop.t
     loop.send(loop.gcs.command_long_encode(1, 1, cmd, 0, *(list(p) + [math.nan] * (7 - len(p)))))
     return [m for m in loop.take("COMMAND_ACK", t0 - 1e-9) if m.command == cmd][-1]
-
-
-def hover_current_a(af) -> float:
-    """The simulator's hover current: avionics + hover power per kg x mass at the full pack voltage."""
-    b = af.battery
-    return (b.avionics_w + b.hover_w_per_kg * af.total_mass) / (b.cells * b.v_charged)
 
 
 def same_snapshot(a, b) -> bool:

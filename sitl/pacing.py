@@ -38,7 +38,7 @@ class Pacer:
     def __init__(self, speed_factor: float, reply_timeout: float, period_us: int):
         if speed_factor < 0 or not math.isfinite(speed_factor):
             raise ValueError(f"speed factor must be >= 0 (got {speed_factor})")
-        if reply_timeout <= 0:
+        if not (reply_timeout > 0 and math.isfinite(reply_timeout)):
             raise ValueError(f"reply timeout must be positive (got {reply_timeout})")
         self.speed_factor = float(speed_factor)
         self.reply_timeout = float(reply_timeout)

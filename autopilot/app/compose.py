@@ -57,6 +57,8 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
     module = MavlinkModule(commander, params, mav, battery=battery)
 
     def check(name: str, candidate: Mapping[str, Value]) -> str | None:
+        if name in BATTERY_PARAMS:
+            return configured(BatteryConfig, candidate).problem()
         if name not in CONTROLLER_PARAMS:
             return None
         try:

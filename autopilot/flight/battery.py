@@ -13,7 +13,10 @@ Calibration").
   lower the voltage, the more it counts); it never exceeds 1 - used / BAT_CAPACITY.
 
 No filtering (PX4 low-passes voltage and current; the simulator's samples are noise-free). A
-sample without a current (NaN) counts no charge; counting resumes from the next one with a current.
+sample without a current (NaN) counts no charge, and its voltage is corrected by the throttle
+model (as PX4 falls back when no current is measured); counting resumes from the next one with a
+current. A sample without a voltage (NaN) only counts charge: the voltage-based value is not
+pulled towards (a first sample without one starts from a full pack less nothing).
 """
 from __future__ import annotations
 
@@ -33,7 +36,9 @@ class BatteryConfig:
     cells: int = param("BAT_N_CELLS", 3, 1, 16, "", "cells in series", group=GROUP)
     v_charged: float = param("BAT_V_CHARGED", 4.05, 3.0, 5.0, "V", "full cell voltage", group=GROUP)
     v_empty: float = param("BAT_V_EMPTY", 3.5, 2.5, 4.5, "V", "empty cell voltage", group=GROUP)
-    v_load_drop: float = param("BAT_V_LOAD_DROP", 0.3, 0.0, 1.0, "V", "cell voltage drop under load", group=GROUP)
+    v_load_drop: float = param("BAT_V_LOAD_DROP", 0.3, 0.0, 1.0, "V",
+                               "cell voltage drop at full throttle; used only when BAT_R_INTERNAL is 0 or "
+                               "no current is measured", group=GROUP)
     capacity_mah: float = param("BAT_CAPACITY", 5000.0, 100.0, 100_000.0, "mAh", "battery capacity", group=GROUP)
     # 0.08: the default airframe's simulated pack (3 cells x 0.3 V drop at its 11.4 A hover current)
     r_internal: float = param("BAT_R_INTERNAL", 0.08, 0.0, 1.0, "Ohm",
@@ -45,6 +50,12 @@ class BatteryConfig:
                             inert=True)
     emergency_thr: float = param("BAT_EMERGEN_THR", 0.05, 0.03, 0.07, "norm", "emergency battery threshold",
                                  group=GROUP, inert=True)
+
+    def problem(self) -> str | None:
+        """Why this pack cannot be (None if it can): as the airframe loader refuses it."""
+        if self.v_empty >= self.v_charged:
+            return f"BAT_V_EMPTY ({self.v_empty:g} V) must be below BAT_V_CHARGED ({self.v_charged:g} V)"
+        return None
 
 
 @dataclass(frozen=True)
@@ -77,8 +88,8 @@ class BatteryEstimator:
     def voltage_based(self, voltage_v: float, current_a: float, throttle: float) -> float:
         """State of charge from the load-compensated cell voltage, 0..1."""
         c = self.config
-        if c.r_internal > 0.0:
-            drop = c.r_internal * current_a / c.cells if math.isfinite(current_a) else 0.0
+        if c.r_internal > 0.0 and math.isfinite(current_a):
+            drop = c.r_internal * current_a / c.cells
         else:
             drop = c.v_load_drop * throttle
         return _fraction(voltage_v / c.cells + drop, c.v_empty, c.v_charged)
@@ -93,10 +104,13 @@ class BatteryEstimator:
         step_mah = s.current_a * dt / 3.6 if measured and self._counting else 0.0
         self._t, self._counting = s.t, measured
         if last is None:
-            used, soc = 0.0, soc_v
+            used, soc = 0.0, soc_v if math.isfinite(soc_v) else 1.0
         else:
             used = last.used_mah + step_mah
-            w = min(1.0, _WEIGHT_PER_S * dt) * (1.0 - soc_v)
-            soc = max(0.0, (1.0 - w) * last.remaining + w * soc_v - step_mah / c.capacity_mah)
+            soc = last.remaining - step_mah / c.capacity_mah
+            if math.isfinite(soc_v):
+                w = min(1.0, _WEIGHT_PER_S * dt) * (1.0 - soc_v)
+                soc += w * (soc_v - last.remaining)
+            soc = max(0.0, soc)
         self.estimate = BatteryEstimate(s.voltage_v, s.current_a, used, min(soc, max(0.0, 1.0 - used / c.capacity_mah)))
         return self.estimate

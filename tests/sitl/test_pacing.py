@@ -129,7 +129,8 @@ def test_a_new_connection_free_runs_again():
 
 @pytest.mark.parametrize("speed_factor, reply_timeout, what", [
     (-1.0, 1.0, "speed factor"), (math.nan, 1.0, "speed factor"), (math.inf, 1.0, "speed factor"),
-    (0.0, 0.0, "reply timeout"), (0.0, -1.0, "reply timeout")])
+    (0.0, 0.0, "reply timeout"), (0.0, -1.0, "reply timeout"), (0.0, math.nan, "reply timeout"),
+    (0.0, math.inf, "reply timeout")])
 def test_bad_settings_are_refused(speed_factor, reply_timeout, what):
     with pytest.raises(ValueError, match=what):
         Pacer(speed_factor, reply_timeout, PERIOD_US)

@@ -89,6 +89,26 @@ def test_a_sample_without_current_counts_nothing_across_the_gap():
     assert est.estimate.used_mah == pytest.approx(2 * 10.0 * 0.1 / 3.6)
 
 
+def test_a_sample_without_voltage_keeps_the_estimate():
+    """MAVLink's unknown voltage (NaN after decoding) must not read as an empty pack."""
+    est = BatteryEstimator()
+    v = CFG.cells * CFG.v_charged
+    est.update(BatterySample(0.0, v, 10.0, 0.0, 1.0))
+    est.update(BatterySample(0.1, math.nan, 10.0, 0.0, 1.0))
+    est.update(BatterySample(0.2, v, 10.0, 0.0, 1.0))
+    assert est.estimate.remaining == pytest.approx(1.0 - 2 * 10.0 * 0.1 / 3.6 / CFG.capacity_mah, abs=1e-3)
+    first = BatteryEstimator()
+    first.update(BatterySample(0.0, math.nan, 10.0, 0.0, 1.0))
+    assert first.estimate.remaining == 1.0
+
+
+def test_without_a_current_the_throttle_model_corrects_the_voltage():
+    est = BatteryEstimator()  # BAT_R_INTERNAL > 0, but no current to use it with
+    sagged = CFG.cells * (CFG.v_charged - CFG.v_load_drop)
+    assert est.voltage_based(sagged, math.nan, 1.0) == pytest.approx(1.0)
+    assert est.voltage_based(sagged, math.nan, 0.0) < 0.5
+
+
 def test_parameters_are_px4s_battery_calibration():
     defs = {d.name: d for d in declared(BatteryConfig)}
     assert set(defs) == {"BAT_N_CELLS", "BAT_V_CHARGED", "BAT_V_EMPTY", "BAT_V_LOAD_DROP", "BAT_CAPACITY",

@@ -91,3 +91,7 @@ def test_bat_parameters_reconfigure_the_estimate():
     est = loop.module.battery
     assert (est.config.capacity_mah, est.config.cells) == (2500.0, 4)
     assert est.voltage_based(loop.core.battery.voltage_v, 0.0, 0.0) == 0.0  # a full 3S pack read as 4 cells: empty
+    # an impossible pack is refused, as the airframe loader refuses it, and nothing changes
+    reason = loop.params.set("BAT_V_EMPTY", 4.2)
+    assert reason is not None and "BAT_V_CHARGED" in reason
+    assert loop.params["BAT_V_EMPTY"] == 3.5 and est.config.v_empty == 3.5

@@ -282,15 +282,16 @@ _CELL_MAX_MV = UINT16_MAX - 1
 
 
 def encode_battery(s: BatterySample) -> mavlink.MAVLink_battery_status_message:
-    return mavlink.MAVLink_battery_status_message(*_battery_fields(s))
+    return mavlink.MAVLink_battery_status_message(*battery_fields(s))
 
 
-def _known(x: float, scale: float, hi: int) -> int:
-    """x * scale rounded and clamped to [0, hi]; UNKNOWN (-1) if x is not finite."""
-    return _clip_int(x * scale, 0, hi) if math.isfinite(x) else UNKNOWN
+def known(x: float, scale: float, hi: int, unknown: int = UNKNOWN) -> int:
+    """x * scale rounded and clamped to [0, hi]; ``unknown`` (MAVLink's -1 by default) if x is
+    not finite."""
+    return _clip_int(x * scale, 0, hi) if math.isfinite(x) else unknown
 
 
-def _battery_fields(s: BatterySample) -> tuple:
+def battery_fields(s: BatterySample) -> tuple:
     """BATTERY_STATUS id 0, function ALL, type LIPO, temperature INT16_MAX (unknown); the pack
     voltage in voltages[0], mV (cell voltages unknown: the other cells UINT16_MAX; above
     65534 mV the rest goes to voltages[1], as the spec says); current_battery cA,
@@ -304,8 +305,8 @@ def _battery_fields(s: BatterySample) -> tuple:
         if mv > _CELL_MAX_MV:
             cells[1] = mv - _CELL_MAX_MV
     return (0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, INT16_MAX, cells,
-            _known(s.current_a, 100.0, _INT16[1]), _known(s.used_mah, 1.0, 2**31 - 1), UNKNOWN,
-            _known(s.remaining, 100.0, 100), 0, 0, [0, 0, 0, 0], 0, 0)
+            known(s.current_a, 100.0, _INT16[1]), known(s.used_mah, 1.0, 2**31 - 1), UNKNOWN,
+            known(s.remaining, 100.0, 100), 0, 0, [0, 0, 0, 0], 0, 0)
 
 
 def decode_battery(msg: Message, step_usec: int) -> BatterySample:
@@ -371,7 +372,7 @@ def _step_fields(samples: list) -> list[tuple[int, tuple]]:
     for b in battery:
         if time_usec(b.t) != time_usec(imu.t):
             raise ValueError(f"battery sample at t = {b.t} s in the step of t = {imu.t} s")
-    return (gps + servo + [(MSG_BATTERY_STATUS, _battery_fields(b)) for b in battery]
+    return (gps + servo + [(MSG_BATTERY_STATUS, battery_fields(b)) for b in battery]
             + [(MSG_HIL_SENSOR, _hil_sensor_fields(imu, mag, baro))])
 
 

@@ -22,10 +22,10 @@ from autopilot.mavlink.messages import (
     protocol_version,
     sw_version,
 )
-from coax_link.wire import UINT16_MAX
+from coax_link.wire import INT16_MAX, UINT16_MAX, battery_fields, known
 from coax_model import frames
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
-from coax_model.samples import GpsSample
+from coax_model.samples import BatterySample, GpsSample
 
 # SYS_STATUS sensor bits (MAV_SYS_STATUS_SENSOR)
 S = mavlink
@@ -102,11 +102,6 @@ def _u16(x: float) -> int:
     return _i(x, 0, UINT16_MAX)
 
 
-def _battery(x: float, scale: float, hi: int, unknown: int = -1) -> int:
-    """A battery field: x * scale rounded, clamped to [0, hi]; MAVLink's ``unknown`` if x is NaN."""
-    return _i(x * scale, 0, hi) if math.isfinite(x) else unknown
-
-
 def _degE7(x: float) -> int:
     return _i(x * 1e7)
 
@@ -157,8 +152,8 @@ def sys_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     health = EXTENSION_USED | CONTROL_BITS | (PREARM_CHECK if s.armable else 0)
     for name, ok in s.sensors_healthy.items():
         health |= SENSOR_BITS[name] if ok else 0
-    return mav.sys_status_encode(present, present, health, 0, _battery(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX),
-                                 _battery(s.battery_a, 100, 2**15 - 1), _battery(s.battery_remaining, 100, 100),
+    return mav.sys_status_encode(present, present, health, 0, known(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX),
+                                 known(s.battery_a, 100, INT16_MAX), known(s.battery_remaining, 100, 100),
                                  0, 0, 0, 0, 0, 0)
 
 
@@ -191,14 +186,9 @@ def altitude(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
 
 
 def battery_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    """The pack voltage in cell 0 (cell voltages unknown), mV; current cA; consumed mAh;
-    remaining %; unknown values as MAVLink's UINT16_MAX / -1; temperature unknown."""
-    cells = [UINT16_MAX] * 10
-    cells[0] = _battery(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX)
-    return mav.battery_status_encode(0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 2**15 - 1,
-                                     cells, _battery(s.battery_a, 100, 2**15 - 1),
-                                     _battery(s.battery_used_mah, 1, 2**31 - 1), -1,
-                                     _battery(s.battery_remaining, 100, 100))
+    """The estimate, encoded as the simulator link encodes the pack (``coax_link.wire.battery_fields``)."""
+    est = BatterySample(s.t, s.battery_v, s.battery_a, s.battery_used_mah, s.battery_remaining)
+    return mav.battery_status_encode(*battery_fields(est))
 
 
 def servo_output_raw(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:

@@ -30,8 +30,9 @@ SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "
            "offboard_helix": "offboard_helix"}
 SETTLE_S = 5.0  # the tracking window starts this long after the takeoff, s
 # "held" = within this of the hover point: the paper GPS's horizontal noise (0.3 m). On the EKF the
-# vehicle holds where its GPS-limited estimate puts the point: offsets of 0.13 m (5 cm jitter) over a
-# 12 s hold are seen, so a 0.2 m ball measured the noise realisation, not the hold.
+# vehicle holds where its GPS-limited estimate puts the point: `coax-sim fly hover --mode split --via
+# mavsdk --estimator ekf --hover-time 12 --instance 12` (seed 0) held 0.13 m north of it with 5 cm
+# jitter, so a 0.2 m ball measured the noise realisation, not the hold.
 HOLD_RADIUS_M = 0.3
 SCRIPT_WALL_S = 900.0  # backstop on a script's process (its own deadlines are in sim time)
 

@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TypeAlias
+from typing import Any, TypeAlias, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,6 +55,7 @@ MSG_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
 MSG_HIL_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS  # 113
 MSG_HIL_STATE_QUATERNION = mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # 115
 MSG_BATTERY_STATUS = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS  # 147
+MSG_STATUSTEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT  # 253
 MSG_DEBUG_VECT = mavlink.MAVLINK_MSG_ID_DEBUG_VECT  # 250
 CMD_SET_MESSAGE_INTERVAL = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 
@@ -84,13 +85,11 @@ INT16_MAX = 32767  # BATTERY_STATUS.temperature: unknown
 UNKNOWN = -1  # BATTERY_STATUS current_battery, current_consumed, energy_consumed, battery_remaining
 
 _INT16 = (-32768, 32767)
+_INT32 = (-(2**31), 2**31 - 1)
 
 # A parsed message: pymavlink's, or a fastcodec.FastMessage (same fields) from new_mavlink(fast=True).
 Message: TypeAlias = mavlink.MAVLink_message | fastcodec.FastMessage
-
-
-class WireError(ValueError):
-    """A message the simulator link must reject (e.g. NaN actuator controls)."""
+MessageT = TypeVar("MessageT", bound=mavlink.MAVLink_message)
 
 
 # --- MAVLink framing helpers (encoder instance without a file) ------------------------------
@@ -148,7 +147,76 @@ def _f32_array(v: ArrayLike) -> np.ndarray:
 
 
 def _clip_int(x: float, lo: int, hi: int) -> int:
-    return min(max(int(round(x)), lo), hi)
+    """x rounded, within [lo, hi] (+-inf to the ends; x must not be NaN)."""
+    return lo if x <= lo else hi if x >= hi else int(round(x))
+
+
+# --- MAVLink field types: any value fitted to its field ---------------------------------------
+UINT8_MAX = 255  # GPS_RAW_INT.satellites_visible: unknown
+INT_RANGES = {f"{u}int{bits}_t": (0, 2**bits - 1) if u else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
+              for u in ("", "u") for bits in (8, 16, 32, 64)}  # MAVLink integer type -> (min, max)
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def saturate(x: float, kind: str, unknown: int | None = None) -> int:
+    """x (in the field's unit) as a MAVLink integer of type ``kind`` ("int16_t", "uint32_t", ...):
+    rounded and saturated to the type's range (+-inf to its ends). NaN gives ``unknown``, the
+    field's invalid value where MAVLink defines one (UINT16_MAX, -1, ...), else 0; a known value
+    saturates short of an invalid value at the type's end (a huge eph is not "unknown")."""
+    lo, hi = INT_RANGES[kind]
+    return _saturate(x, lo, hi, unknown)
+
+
+def _saturate(x: float, lo: int, hi: int, unknown: int | None) -> int:
+    if x != x:
+        return 0 if unknown is None else unknown
+    if unknown is not None:
+        hi, lo = hi - (unknown == hi), lo + (unknown == lo)
+    return lo if x <= lo else hi if x >= hi else int(round(x))
+
+
+def float32(x: float) -> float:
+    """x for a float field: beyond float32's range +-inf (packing would raise); NaN stays NaN."""
+    return math.copysign(math.inf, x) if abs(x) > FLOAT32_MAX else float(x)
+
+
+_AS_GIVEN, _FLOAT, _INT = 0, 1, 2
+
+
+_PLANS: dict[type, tuple[tuple[str, int, int, int, int], ...]] = {}
+
+
+def _field_plan(cls: type[mavlink.MAVLink_message]) -> tuple[tuple[str, int, int, int, int], ...]:
+    """Per field of ``cls``, in its encoder's order: (name, how, min, max, array length)."""
+    plan = _PLANS.get(cls)
+    if plan is None:
+        lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths, strict=True))  # in wire order
+        how = {kind: _FLOAT if kind == "float" else _INT if kind in INT_RANGES else _AS_GIVEN  # char, double
+               for kind in cls.fieldtypes}
+        plan = _PLANS[cls] = tuple((name, how[kind], *INT_RANGES.get(kind, (0, 0)), lengths[name])
+                                   for name, kind in zip(cls.fieldnames, cls.fieldtypes, strict=True))
+    return plan
+
+
+def fitted(cls: type[MessageT], *values: Any, unknown: Mapping[str, int] | None = None) -> MessageT:
+    """A ``cls`` message (a pymavlink message class) from ``values`` given in its encoder's order,
+    each fitted to its field's type: integers by ``saturate`` (``unknown``: field name -> that
+    field's invalid value), floats by ``float32``, arrays element by element, text and doubles
+    as given. So any state, however diverged (1e300, inf, NaN), makes a message that packs.
+    Fields after ``values`` (extensions) keep their defaults."""
+    plan = _field_plan(cls)
+    if len(values) > len(plan):
+        raise TypeError(f"{cls.__name__}: {len(values)} values for {len(plan)} fields")
+    out: list[Any] = []
+    for (name, how, lo, hi, n), v in zip(plan, values, strict=False):  # extensions may be left out
+        if how == _INT:
+            bad = unknown.get(name) if unknown else None
+            out.append([_saturate(x, lo, hi, bad) for x in v] if n else _saturate(v, lo, hi, bad))
+        elif how == _FLOAT:
+            out.append([float32(x) for x in v] if n else float32(v))
+        else:
+            out.append(v)
+    return cls(*out)
 
 
 # --- HIL_SENSOR (#107): IMU every step, mag and baro when due --------------------------------
@@ -230,11 +298,12 @@ def _hil_gps_fields(s: GpsSample) -> tuple:
     [0, 36000) or 65535 when not moving, fix_type, satellites_visible; time_usec = the
     delivery time (sim time; Gazebo sends UTC here, PX4 only logs it). id 0, yaw 0 (none)."""
     v = s.vel_ned
-    vn, ve, vd = (_clip_int(x * 100.0, *_INT16) for x in (v[0], v[1], v[2]))
-    speed = _clip_int(math.hypot(v[0], v[1]) * 100.0, 0, UINT16_MAX - 1)
+    vn, ve, vd = (_saturate(x * 100.0, *_INT16, None) for x in (v[0], v[1], v[2]))
+    speed = _saturate(math.hypot(v[0], v[1]) * 100.0, 0, UINT16_MAX - 1, None)
     cog = UINT16_MAX if speed == 0 else int(round(math.degrees(math.atan2(v[1], v[0])) * 100.0)) % 36000
-    return (time_usec(s.t), int(s.fix_type), int(round(s.lat_deg * 1e7)), int(round(s.lon_deg * 1e7)),
-            int(round(s.alt_m * 1000.0)), _u16_cm(s.eph_m), _u16_cm(s.epv_m), speed, vn, ve, vd, cog,
+    return (time_usec(s.t), int(s.fix_type), _saturate(s.lat_deg * 1e7, *_INT32, None),
+            _saturate(s.lon_deg * 1e7, *_INT32, None), _saturate(s.alt_m * 1000.0, *_INT32, None),
+            _u16_cm(s.eph_m), _u16_cm(s.epv_m), speed, vn, ve, vd, cog,
             min(int(s.satellites), 255), 0, 0)
 
 
@@ -536,11 +605,12 @@ def _ground_truth_fields(gt: GroundTruth | TruthSample, home: Home) -> tuple:
         t, lat, lon, alt = gt.t, gt.lat_deg, gt.lon_deg, gt.alt_m
         q, w, v, a = gt.quat_ned_frd.tolist(), gt.rates_frd.tolist(), gt.vel_ned.tolist(), gt.acc_frd.tolist()
     f = _f32s(_F32x7, *q, *w)
-    speed = min(int(round(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * 100.0)), 65535)
-    i = [min(max(int(round(x)), -32768), 32767) for x in
+    speed = _saturate(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * 100.0, 0, UINT16_MAX, None)
+    i = [_saturate(x, *_INT16, None) for x in
          (v[0] * 100.0, v[1] * 100.0, v[2] * 100.0, a[0] * 1000.0, a[1] * 1000.0, a[2] * 1000.0)]
-    return (time_usec(t), list(f[:4]), f[4], f[5], f[6], int(round(lat * 1e7)), int(round(lon * 1e7)),
-            int(round(alt * 1000.0)), i[0], i[1], i[2], speed, speed, i[3], i[4], i[5])
+    return (time_usec(t), list(f[:4]), f[4], f[5], f[6], _saturate(lat * 1e7, *_INT32, None),
+            _saturate(lon * 1e7, *_INT32, None), _saturate(alt * 1000.0, *_INT32, None), i[0], i[1], i[2], speed,
+            speed, i[3], i[4], i[5])
 
 
 def decode_ground_truth(msg: Message) -> GroundTruth:
@@ -590,13 +660,11 @@ def _fractions(cmd: Iterable[float], scaling: ActuatorScaling, armed: bool) -> t
     return _f32s(_F32x4, w1 / scaling.w_max, w2 / scaling.w_max, tp / scaling.tau_max, tr / scaling.tau_max)
 
 
-def _command(c: Sequence[float], scaling: ActuatorScaling, time_usec: int = 0) -> tuple[np.ndarray, int]:
+def _command(c: Sequence[float], scaling: ActuatorScaling) -> tuple[np.ndarray, int]:
     """(command, clipped) from controls[0..3]: rotor fractions clipped to [0, 1], torque
-    fractions to [-1, 1] (each clip counted; +-inf clips too). NaN raises WireError."""
+    fractions to [-1, 1] (each clip counted; +-inf clips too). A NaN stays NaN: the plant
+    refuses a non-finite command (``sitl.plant.Plant.fault``)."""
     r1, r2, tp, tr = c[0], c[1], c[2], c[3]
-    if r1 != r1 or r2 != r2 or tp != tp or tr != tr:
-        bad = [i for i in range(4) if c[i] != c[i]]
-        raise WireError(f"HIL_ACTUATOR_CONTROLS at time_usec {time_usec}: controls{bad} is NaN")
     clipped = 0
     if r1 < 0.0 or r1 > 1.0:
         r1, clipped = min(max(r1, 0.0), 1.0), clipped + 1
@@ -632,10 +700,9 @@ def _actuator_fields(t_usec: int, cmd: Iterable[float], scaling: ActuatorScaling
 
 
 def decode_actuator_controls(msg: Message, scaling: ActuatorScaling) -> ActuatorCommand:
-    """The command of a HIL_ACTUATOR_CONTROLS (see ``_command``); a NaN in controls[0..3]
-    raises WireError (the caller logs it and keeps its previous command); controls[4..15]
-    are ignored."""
-    cmd, clipped = _command(msg.controls, scaling, msg.time_usec)
+    """The command of a HIL_ACTUATOR_CONTROLS (see ``_command``: a NaN in controls[0..3] stays
+    NaN); controls[4..15] are ignored."""
+    cmd, clipped = _command(msg.controls, scaling)
     return ActuatorCommand(msg.time_usec, cmd, bool(msg.mode & MODE_ARMED), bool(msg.flags & FLAG_LOCKSTEP),
                            clipped)
 
@@ -644,7 +711,7 @@ def quantize_command(cmd: Iterable[float], scaling: ActuatorScaling, armed: bool
                      sim_scaling: ActuatorScaling | None = None) -> np.ndarray:
     """[tau_p, tau_r, w1, w2] as the simulator applies it after the wire (float32 fractions,
     clipped), without building a message: use it in process for bit-identity with a split run.
-    ``sim_scaling``: the simulator's mapping if its airframe differs. NaN raises WireError."""
+    ``sim_scaling``: the simulator's mapping if its airframe differs. NaN stays NaN."""
     return _command(_fractions(cmd, scaling, armed), sim_scaling or scaling)[0]
 
 
@@ -672,3 +739,14 @@ def encode_set_message_interval(msg_id: int, interval_us: float, target_system: 
 def encode_command_ack(command: int, result: int, target_system: int = 0, target_component: int = 0
                        ) -> mavlink.MAVLink_command_ack_message:
     return mavlink.MAVLink_command_ack_message(command, result, 0, 0, target_system, target_component)
+
+
+STATUSTEXT_LEN = 50  # bytes of STATUSTEXT.text (UTF-8)
+
+
+def encode_statustext(severity: int, text: str) -> mavlink.MAVLink_statustext_message:
+    """STATUSTEXT (#253), severity MAV_SEVERITY_*, the text cut to the field's 50 bytes (never
+    inside a character; one chunk, id 0): the simulator's crash or fault on the simulator link,
+    and every text the autopilot sends its ground stations."""
+    cut = text.encode()[:STATUSTEXT_LEN].decode(errors="ignore").encode()
+    return mavlink.MAVLink_statustext_message(severity, cut, 0, 0)

@@ -3,9 +3,10 @@ the battery, and the simulated sensors' rates and error models.
 
 ``load_airframe(path)`` validates the file and returns a frozen :class:`Airframe`; a missing
 key (other than the few with a default, e.g. ``servo.disarmed``), an unknown key, a wrong
-type, a negative mass or a non-positive inertia raises :class:`AirframeError` naming the key
-and the file. Units are SI (sensor keys name any other
-unit: ``_g``, ``_dps``, ``_deg``, ``_gauss``); frames as in ``frames``.
+type, a value outside its physical range (masses, lengths, inertias, hinge stops), or
+actuators that cannot hold the vehicle (``check_authority``) raise :class:`AirframeError`
+naming the key and the file (docs/model.md, "What the loader accepts"). Units are SI (sensor
+keys name any other unit: ``_g``, ``_dps``, ``_deg``, ``_gauss``); frames as in ``frames``.
 """
 from __future__ import annotations
 
@@ -17,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from coax_model.dynamics import hover_input
 
 DEFAULT_AIRFRAME = Path(__file__).with_name("airframes") / "paper.toml"
 
@@ -73,7 +76,15 @@ class Servo:
 
 @dataclass(frozen=True)
 class Contact:
-    points: tuple[tuple[float, float, float], ...]  # landing points in the body frame, m
+    """Ground contact (sitl/plant.py): the landing points (feet), the body's hull, the mast's
+    hinge point (0, 0, d3) and points on the rotor disc's rim, each a spring-damper with friction.
+    Touching with anything but a foot, or with a foot faster than crash_speed, is a crash."""
+    points: tuple[tuple[float, float, float], ...]  # landing points (feet) in the body frame, m
+    hull: tuple[tuple[float, float, float], ...]  # the body's hull (corners) in the body frame, m
+    rotor_radius: float  # rotor disc radius, m
+    rotor_height: float  # disc centre above the motor-assembly CoM along the motor z axis, m
+    rotor_points: int  # contact points evenly spaced on the disc's rim
+    crash_speed: float  # a foot touching down faster than this (normal speed) is a crash, m/s
     stiffness: float  # N/m per point
     damping: float  # N s/m per point
     friction: float  # Coulomb coefficient
@@ -212,15 +223,24 @@ class Airframe:
                             motor=sc(self.motor), name=f"{self.name}*m{mass:g}*I{inertia:g}")
 
 
-_POSITIVE = {"mass", "g", "kf", "kt", "w_max", "tau_up", "tau_down", "tau_max", "limit_pitch",
-             "limit_roll", "stiffness", "rate_hz", "slip_speed",
+_POSITIVE = {"g", "w_max", "tau_up", "tau_down", "tau_max", "stiffness", "rate_hz", "slip_speed",
+             "rotor_radius", "rotor_points", "crash_speed",
              "bias_tau", "accel_range_g", "gyro_range_dps", "adc_bits", "strength_gauss",
              "correlated_tau_s", "satellites", "resolution_bits", "cells", "capacity_mah", "v_charged",
              "v_empty", "hover_w_per_kg"}
 _NON_NEGATIVE = {"disarmed_kp", "disarmed_kd", "stop_stiffness", "stop_damping", "damping", "friction",
-                 "d1", "d2", "d3", "noise_density", "random_walk", "turn_on_sigma", "noise_pa", "delay_s",
+                 "noise_density", "random_walk", "turn_on_sigma", "noise_pa", "delay_s",
                  "pos_noise_h_m", "pos_noise_v_m", "vel_noise_mps", "correlated_sigma_h_m",
                  "correlated_sigma_v_m", "noise_rad", "v_load_drop", "avionics_w"}
+# Physical plausibility (docs/model.md, "What the loader accepts").
+SIZE_MAX_M = 5.0  # every body lies within this distance of its own CoM, and every offset is shorter, m
+DENSITY_MAX = 22_590.0  # osmium, the densest element: no body is denser, kg/m^3
+AUTHORITY_MARGIN = 1.5  # an actuator must deliver this multiple of the static load it holds
+_RANGES = {"mass": (1e-3, 1e3, "kg"),  # per body
+           **{d: (1e-3, SIZE_MAX_M, "m") for d in ("d1", "d2", "d3")},  # d3 = 0: thrust has no lever arm
+           **{lim: (1e-3, math.pi / 2, "rad") for lim in ("limit_pitch", "limit_roll")},
+           # from a 40 mm micro-drone propeller (kf 3e-8, kt 7e-10) to beyond a 2 m heavy-lift rotor (kf 0.1)
+           "kf": (1e-9, 10.0, "N s^2"), "kt": (1e-12, 10.0, "N m s^2")}
 
 
 def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
@@ -236,6 +256,9 @@ def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
             raise fail("must be positive")
         if leaf in _NON_NEGATIVE and value < 0:
             raise fail("must not be negative")
+        if leaf in _RANGES and not _RANGES[leaf][0] <= value <= _RANGES[leaf][1]:
+            lo, hi, unit = _RANGES[leaf]
+            raise fail(f"must lie in [{lo:g}, {hi:g}] {unit}")
         return typ(value)
     if typ is str:
         if not isinstance(value, str):
@@ -317,13 +340,64 @@ def _check_battery(b: Battery, src: str) -> None:
                             f"({b.v_charged:g} V) (got {b.v_empty!r})")
 
 
+def _check_inertia(name: str, body: RigidBody, src: str) -> None:
+    """Principal moments a rigid body can have: each at most the sum of the other two (triangle
+    inequality), and their sum 2 ∫ r² dm between that of a ball of the body's mass at the
+    density of osmium and 2 m SIZE_MAX_M² (all the mass SIZE_MAX_M from the CoM)."""
+    m, moments = body.mass, sorted(body.inertia)
+    trace = sum(moments)
+
+    def fail(why: str) -> AirframeError:
+        return AirframeError(f"{src}: key '{name}.inertia': {why} (got {list(body.inertia)!r})")
+    if moments[2] > (moments[0] + moments[1]) * (1 + 1e-9):
+        raise fail(f"no rigid body has these moments: the largest, {moments[2]:g} kg m^2, exceeds the sum of the "
+                   f"other two, {moments[0] + moments[1]:g}")
+    radius = (3 * m / (4 * math.pi * DENSITY_MAX)) ** (1 / 3)  # the densest ball of mass m
+    lo, hi = 1.2 * m * radius**2, 2 * m * SIZE_MAX_M**2
+    if trace < lo:
+        raise fail(f"too small for {m:g} kg: Ixx + Iyy + Izz = {trace:g} kg m^2 is below {lo:.3g}, a ball "
+                   f"of that mass at the density of osmium")
+    if trace > hi:
+        raise fail(f"too large for {m:g} kg: Ixx + Iyy + Izz = {trace:g} kg m^2 is above {hi:.3g}, all of "
+                   f"it {SIZE_MAX_M:g} m from the CoM")
+
+
+def check_authority(af: Airframe) -> None:
+    """Actuators that can hold the vehicle, each with AUTHORITY_MARGIN: the rotors' thrust at
+    w_max against the weight (thrust-to-weight (w_max / w_hover)^2), each servo's tau_max
+    against the gravity torque of the assembly it swings, held at its stop with the body level
+    (pitch: s1 and the motor assembly; roll: the motor assembly). Raises AirframeError naming
+    the key and ``af.source``."""
+    src, w_max = af.source, af.rotor.w_max
+    w_hover = float(hover_input(af)[2])
+    w_need = w_hover * math.sqrt(AUTHORITY_MARGIN)
+    if w_max < w_need:
+        why = (f"cannot hover: hover needs {w_hover:.1f} rad/s" if w_max <= w_hover else
+               f"gives a thrust-to-weight ratio of {(w_max / w_hover) ** 2:.2f} (hover needs {w_hover:.1f} rad/s)")
+        raise AirframeError(f"{src}: key 'rotor.w_max': rotor.w_max = {w_max:g} rad/s {why}; a thrust-to-weight "
+                            f"ratio of {AUTHORITY_MARGIN:g} needs {w_need:.1f} rad/s")
+    g, geo, s = af.environment.g, af.geometry, af.servo
+    first_moments = {"pitch": (s.limit_pitch, af.arm_s1.mass * geo.d2 + af.motor.mass * (geo.d2 + geo.d1)),
+                     "roll": (s.limit_roll, af.motor.mass * geo.d1)}  # kg m about the hinge
+    for hinge, (limit, first_moment) in first_moments.items():
+        hold = g * first_moment * math.sin(limit)
+        if s.tau_max < AUTHORITY_MARGIN * hold:
+            raise AirframeError(f"{src}: key 'servo.tau_max': servo.tau_max = {s.tau_max:g} N m cannot move the "
+                                f"pendulum: holding it at its {hinge} stop ({math.degrees(limit):.0f} deg) takes "
+                                f"{hold:.3g} N m, and a margin of {AUTHORITY_MARGIN:g} needs "
+                                f"{AUTHORITY_MARGIN * hold:.3g} N m")
+
+
 def parse_airframe(data: dict, source: str = "<dict>") -> Airframe:
     """Validate a parsed TOML document and build the airframe."""
-    af = _build(Airframe, data, "", source)
+    af = dataclasses.replace(_build(Airframe, data, "", source), source=source)
+    for name in ("body", "arm_s2", "arm_s1", "motor"):
+        _check_inertia(name, getattr(af, name), source)
     _check_servo(af.servo, source)
     _check_battery(af.battery, source)
     _check_sensors(af.sensors, source)
-    return dataclasses.replace(af, source=source)
+    check_authority(af)
+    return af
 
 
 def load_airframe(path: str | Path | None = None) -> Airframe:

@@ -4,8 +4,12 @@ Run ``python -m coax_model.derive`` after changing the model; ``--check`` exits 
 committed module differs from what the derivation produces (the test suite runs it).
 
 Frames: inertial W is z-up (x east, y north, z up); body B is x forward, y left, z up;
-R_WB = Rz(psi) Ry(theta) Rx(phi). Coordinates q = [x, y, z, phi, theta, psi, theta_p, theta_r]
-(x, y, z: body CoM in W, m; angles rad). Inputs u = [tau_p, tau_r, w1, w2] (N m, N m, rad/s).
+R_WB = Rz(psi) Ry(theta) Rx(phi). Inputs u = [tau_p, tau_r, w1, w2] (N m, N m, rad/s).
+One Lagrangian of the same four bodies (``chain``), in two sets of coordinates:
+- ``euler_form``: q = [x, y, z, phi, theta, psi, theta_p, theta_r] (x, y, z: body CoM in W, m;
+  angles rad), M(q) qdd + h = Q; singular at theta = +-pi/2; the linearization's;
+- ``quasi_velocity_form``: hinge angles s, nu = [v_B, omega_B, theta_p_d, theta_r_d] (body
+  CoM velocity and body rates in B), Mt(s) nu_dot + ht = Qt; the plant's (with a quaternion).
 
 Bodies (paper eqs. 6-9): body b at r_b; arm s2 rigid on b at a3 = (0,0,d3); arm s1 hinged about
 b's y axis at a3, frame R_b Ry(theta_p), CoM at Ry(theta_p) (0,0,d2) from the hinge; motor
@@ -17,6 +21,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
@@ -42,47 +47,58 @@ def rot_z(a):
     return sp.Matrix([[sp.cos(a), -sp.sin(a), 0], [sp.sin(a), sp.cos(a), 0], [0, 0, 1]])
 
 
-def derive():
-    """Return a dict name -> (sympy expressions, output shape) and the symbol vectors."""
-    q = sp.Matrix(sp.symbols("x y z phi theta psi theta_p theta_r"))
-    qd = sp.Matrix(sp.symbols("x_d y_d z_d phi_d theta_d psi_d theta_p_d theta_r_d"))
-    u = sp.Matrix(sp.symbols("tau_p tau_r w1 w2"))
-    p = dict(zip(PARAM_NAMES, sp.symbols(PARAM_NAMES, real=True), strict=True))
-    x, y, z, phi, th, psi, thp, thr = q
-    phd, thd, psd, thpd, thrd = qd[3:]
+class Body(NamedTuple):
+    """One body of the chain: mass, CoM position, frame, angular velocity (own frame), inertia."""
+    m: sp.Expr
+    r: sp.Matrix
+    R: sp.Matrix
+    w: sp.Matrix
+    I: sp.Matrix
 
-    R_b = rot_z(psi) * rot_y(th) * rot_x(phi)
+
+def chain(p, R_b, r_b, w_b, s, sd) -> list[Body]:
+    """Body, s2, s1 and motor assembly (paper eqs. 6-9) for the body frame R_b at r_b turning at
+    w_b (in its own frame), hinge angles s = (theta_p, theta_r) and their rates sd. Positions and
+    frames are in the frame R_b is given in (W for the Euler form; B itself with R_b = I)."""
+    thp, thr = s
+    thpd, thrd = sd
     R_1 = R_b * rot_y(thp)
     R_m = R_1 * rot_x(thr)
-    r_b = sp.Matrix([x, y, z])
     a1, a2, a3 = (sp.Matrix([0, 0, p[k]]) for k in ("d1", "d2", "d3"))
     r_s2 = r_b + R_b * a3
     r_s1 = r_s2 + R_1 * a2
     r_m = r_s1 + R_m * a1
-
-    # Angular velocities, each in its own body frame (ZYX Euler kinematics, not [phi_d, theta_d, psi_d]).
-    w_b = sp.Matrix([phd - sp.sin(th) * psd,
-                     sp.cos(phi) * thd + sp.sin(phi) * sp.cos(th) * psd,
-                     -sp.sin(phi) * thd + sp.cos(phi) * sp.cos(th) * psd])
     w_1 = rot_y(thp).T * w_b + sp.Matrix([0, thpd, 0])
     w_m = rot_x(thr).T * w_1 + sp.Matrix([thrd, 0, 0])
 
     def inertia(prefix):
         return sp.diag(p[prefix + "_xx"], p[prefix + "_yy"], p[prefix + "_zz"])
 
-    bodies = [  # (mass, CoM position in W, angular velocity in own frame, inertia in own frame)
-        (p["m_b"], r_b, w_b, inertia("Ib")),
-        (p["m_s2"], r_s2, w_b, inertia("Is2")),
-        (p["m_s1"], r_s1, w_1, inertia("Is1")),
-        (p["m_m"], r_m, w_m, inertia("Im")),
-    ]
+    return [Body(p["m_b"], r_b, R_b, w_b, inertia("Ib")), Body(p["m_s2"], r_s2, R_b, w_b, inertia("Is2")),
+            Body(p["m_s1"], r_s1, R_1, w_1, inertia("Is1")), Body(p["m_m"], r_m, R_m, w_m, inertia("Im"))]
+
+
+def rotor_inputs(p, u):
+    """Thrust kf (w1^2 + w2^2) along motor +z and reaction torque kt (w1^2 - w2^2) about it."""
+    return p["kf"] * (u[2] ** 2 + u[3] ** 2), p["kt"] * (u[2] ** 2 - u[3] ** 2)
+
+
+def euler_form(p, q, qd, u):
+    """The Lagrangian in q = [x, y, z, phi, theta, psi, theta_p, theta_r] (ZYX Euler angles)."""
+    x, y, z, phi, th, psi, thp, thr = q
+    phd, thd, psd, thpd, thrd = qd[3:]
+    # Angular velocity in the body frame (ZYX Euler kinematics, not [phi_d, theta_d, psi_d]).
+    w_b = sp.Matrix([phd - sp.sin(th) * psd,
+                     sp.cos(phi) * thd + sp.sin(phi) * sp.cos(th) * psd,
+                     -sp.sin(phi) * thd + sp.cos(phi) * sp.cos(th) * psd])
+    bodies = chain(p, rot_z(psi) * rot_y(th) * rot_x(phi), sp.Matrix([x, y, z]), w_b, (thp, thr), (thpd, thrd))
     M = sp.zeros(8, 8)
     V = 0
-    for m, r, w, I in bodies:
-        Jv = r.jacobian(q)
-        Jw = w.jacobian(qd)
-        M += m * (Jv.T * Jv) + Jw.T * I * Jw
-        V += m * p["g"] * r[2]
+    for b in bodies:
+        Jv = b.r.jacobian(q)
+        Jw = b.w.jacobian(qd)
+        M += b.m * (Jv.T * Jv) + Jw.T * b.I * Jw
+        V += b.m * p["g"] * b.r[2]
     T = (qd.T * M * qd)[0] / 2
 
     # Coriolis/centrifugal h = Mdot qd - dT/dq (only phi, theta, theta_p, theta_r enter M),
@@ -98,28 +114,89 @@ def derive():
     # Generalized inputs by virtual work, each counted once: thrust along motor z at the motor
     # CoM, rotor reaction torque about motor z on the motor assembly, servo torques on their hinges
     # (the reaction on the parent body cancels all but the hinge coordinate).
-    thrust = p["kf"] * (u[2] ** 2 + u[3] ** 2)
-    yaw_torque = p["kt"] * (u[2] ** 2 - u[3] ** 2)
-    F_w = R_m * sp.Matrix([0, 0, thrust])
-    Q = r_m.jacobian(q).T * F_w + w_m.jacobian(qd).T * sp.Matrix([0, 0, yaw_torque])
+    thrust, yaw_torque = rotor_inputs(p, u)
+    motor = bodies[3]
+    F_w = motor.R * sp.Matrix([0, 0, thrust])
+    Q = motor.r.jacobian(q).T * F_w + motor.w.jacobian(qd).T * sp.Matrix([0, 0, yaw_torque])
     Q[6] += u[0]
     Q[7] += u[1]
 
     # Jacobians for linearization about any rest equilibrium (qd = 0, Q = G): there
     # d(qdd)/dq = M^-1 d(Q - G)/dq and d(qdd)/du = M^-1 dQ/du; the velocity terms of h are
     # quadratic in qd, so neither they nor their derivatives survive at rest.
-    dF_dq = (Q - G).jacobian(q)
-    dQ_du = Q.jacobian(u)
-
-    outputs = {
+    return {
         "mass_matrix": (M, (8, 8), ("q",)),
         "bias_forces": (h, (8,), ("q", "qd")),
         "input_forces": (Q, (8,), ("q", "u")),
         "energy": (sp.Matrix([T, V]), (2,), ("q", "qd")),
-        "rest_jacobian_q": (dF_dq, (8, 8), ("q", "u")),
-        "input_jacobian_u": (dQ_du, (8, 4), ("q", "u")),
+        "rest_jacobian_q": ((Q - G).jacobian(q), (8, 8), ("q", "u")),
+        "input_jacobian_u": (Q.jacobian(u), (8, 4), ("q", "u")),
     }
-    return outputs, {"q": q, "qd": qd, "u": u}, p
+
+
+def quasi_velocity_form(p, s, nu, zup, u):
+    """The same Lagrangian in quasi-velocities (Kirchhoff / Boltzmann-Hamel): nu = [v_B, omega_B,
+    theta_p_d, theta_r_d], the body CoM's velocity and the body rates in B, and the hinge rates.
+
+    Every body's velocity in B is v_i = v_B + omega_B x p_i + dp_i/ds sd (p_i its CoM from the
+    body CoM, in B), so T = 1/2 nu' Mt(s) nu depends on the hinge angles s only. With the
+    momenta (P, L, p_s) = Mt nu the equations are Mt nu_dot = Qt - ht, ht = Mt_dot nu +
+    [omega x P; omega x L + v x P; -dT/ds]; Qt by virtual power, gravity included as the force
+    -m_i g up at each CoM, up = R_WB' e_z (W's up axis in B); zup = [z, up_x, up_y, up_z].
+    """
+    v, w, sd = nu[:3, 0], nu[3:6, 0], nu[6:, 0]
+    bodies = chain(p, sp.eye(3), sp.zeros(3, 1), w, list(s), list(sd))
+    up = zup[1:, 0]
+    Mt = sp.zeros(8, 8)
+    Qt = sp.zeros(8, 1)
+    V = 0
+    jac = []
+    for b in bodies:
+        A = (v + w.cross(b.r) + b.r.jacobian(s) * sd).jacobian(nu)
+        B = b.w.jacobian(nu)
+        jac.append((A, B))
+        Mt += b.m * (A.T * A) + B.T * b.I * B
+        Qt += A.T * (-b.m * p["g"] * up)
+        V += b.m * p["g"] * (zup[0] + up.dot(b.r))
+    T = (nu.T * Mt * nu)[0] / 2
+
+    momenta = Mt * nu
+    P, L = momenta[:3, 0], momenta[3:6, 0]
+    ht = sp.Matrix.vstack(w.cross(P), w.cross(L) + v.cross(P), sp.zeros(2, 1))
+    for k in range(2):
+        dM = Mt.diff(s[k])
+        ht += dM * nu * sd[k]
+        ht[6 + k] -= (nu.T * dM * nu)[0] / 2
+
+    thrust, yaw_torque = rotor_inputs(p, u)
+    motor = bodies[3]
+    A_m, B_m = jac[3]
+    Qt += A_m.T * (motor.R * sp.Matrix([0, 0, thrust])) + B_m.T * sp.Matrix([0, 0, yaw_torque])
+    Qt[6] += u[0]
+    Qt[7] += u[1]
+    return {
+        "qv_mass_matrix": (Mt, (8, 8), ("s",)),
+        "qv_bias_forces": (ht, (8,), ("s", "nu")),
+        "qv_applied_forces": (Qt, (8,), ("zup", "s", "u")),
+        "qv_energy": (sp.Matrix([T, V]), (2,), ("zup", "s", "nu")),
+    }
+
+
+def derive():
+    """Return a dict name -> (sympy expressions, output shape, argument names), the symbol
+    vectors by argument name, and the parameter symbols."""
+    syms = {
+        "q": sp.Matrix(sp.symbols("x y z phi theta psi theta_p theta_r")),
+        "qd": sp.Matrix(sp.symbols("x_d y_d z_d phi_d theta_d psi_d theta_p_d theta_r_d")),
+        "u": sp.Matrix(sp.symbols("tau_p tau_r w1 w2")),
+        "s": sp.Matrix(sp.symbols("theta_p theta_r")),
+        "nu": sp.Matrix(sp.symbols("v_x v_y v_z w_x w_y w_z theta_p_d theta_r_d")),
+        "zup": sp.Matrix(sp.symbols("z up_x up_y up_z")),
+    }
+    p = dict(zip(PARAM_NAMES, sp.symbols(PARAM_NAMES, real=True), strict=True))
+    outputs = euler_form(p, syms["q"], syms["qd"], syms["u"])
+    outputs.update(quasi_velocity_form(p, syms["s"], syms["nu"], syms["zup"], syms["u"]))
+    return outputs, syms, p
 
 
 def _emit_function(name, expr, shape, args, syms, params):

@@ -1,4 +1,10 @@
-"""Compiled rigid-body dynamics of the four-body model: M(q) qdd + h(q, qd) = Q(q, u).
+"""Compiled rigid-body dynamics of the four-body model, in two forms of one Lagrangian:
+
+- Euler coordinates (linearization, cross-checks): M(q) qdd + h(q, qd) = Q(q, u), q with ZYX
+  Euler angles (singular at theta = +-pi/2);
+- quasi-velocities (the plant integrates these): Mt(s) nu_dot + ht(s, nu) = Qt(zup, s, u), nu =
+  [v_B, omega_B, theta_p_dot, theta_r_dot], s = [theta_p, theta_r], zup = [z, R_WB' e_z]
+  (gravity is in Qt); no singularity.
 
 The terms come from the symbolic derivation (``_generated.py``) and are compiled with numba
 (``coax_model.jit``; ``COAX_NO_JIT=1`` runs them as plain Python).
@@ -19,6 +25,10 @@ input_forces = jit(gen.input_forces)
 energy_terms = jit(gen.energy)
 rest_jacobian_q = jit(gen.rest_jacobian_q)
 input_jacobian_u = jit(gen.input_jacobian_u)
+qv_mass_matrix = jit(gen.qv_mass_matrix)
+qv_bias_forces = jit(gen.qv_bias_forces)
+qv_applied_forces = jit(gen.qv_applied_forces)
+qv_energy = jit(gen.qv_energy)
 
 
 @jit
@@ -52,6 +62,17 @@ def accelerations_into(q, qd, Q, p, M, h, out):
     """qdd = M(q)^-1 (Q - h(q, qd)) into out, using caller-owned scratch M (8x8) and h (8,)."""
     mass_matrix(q, p, M)
     bias_forces(q, qd, p, h)
+    for i in range(N_Q):
+        h[i] = Q[i] - h[i]
+    solve_spd(M, h, out)
+
+
+@jit
+def qv_accelerations_into(s, nu, Q, p, M, h, out):
+    """nu_dot = Mt(s)^-1 (Q - ht(s, nu)) into out, using caller-owned scratch M (8x8) and h (8,);
+    Q holds every generalized force in the quasi-velocities (gravity included)."""
+    qv_mass_matrix(s, p, M)
+    qv_bias_forces(s, nu, p, h)
     for i in range(N_Q):
         h[i] = Q[i] - h[i]
     solve_spd(M, h, out)

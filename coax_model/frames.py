@@ -20,6 +20,7 @@ import pymap3d
 from numpy.typing import ArrayLike
 
 from coax_model.jit import jit
+from coax_model.kinematics import quat_rotation_into
 
 # Constant axis permutations (each is its own inverse).
 ENU_TO_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -104,17 +105,8 @@ def quat_from_R(R: np.ndarray) -> np.ndarray:
 @jit
 def R_from_unit_quat(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion [w, x, y, z] (compiled; the EKF's kernels use it)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
     R = np.empty((3, 3))
-    R[0, 0] = 1 - 2 * (y * y + z * z)
-    R[0, 1] = 2 * (x * y - w * z)
-    R[0, 2] = 2 * (x * z + w * y)
-    R[1, 0] = 2 * (x * y + w * z)
-    R[1, 1] = 1 - 2 * (x * x + z * z)
-    R[1, 2] = 2 * (y * z - w * x)
-    R[2, 0] = 2 * (x * z - w * y)
-    R[2, 1] = 2 * (y * z + w * x)
-    R[2, 2] = 1 - 2 * (x * x + y * y)
+    quat_rotation_into(q, R)
     return R
 
 

@@ -1,8 +1,9 @@
-"""Rotations and the forward kinematics of the four-body chain, written directly (not generated).
+"""Rotations, the Euler-angle kinematics and the forward kinematics of the four-body chain,
+written directly (not generated).
 
-Used by the plant (contact points), the sensors and the tests: the tests assemble M(q) from the
-body Jacobians given here and compare it with the symbolic derivation. Frames: W z-up inertial,
-B body (x forward, y left, z up); R_WB = Rz(psi) Ry(theta) Rx(phi).
+Used by the plant (its Euler view of the quaternion state), the sensors and the tests: the tests
+assemble M(q) from the body Jacobians given here and compare it with the symbolic derivation.
+Frames: W z-up inertial, B body (x forward, y left, z up); R_WB = Rz(psi) Ry(theta) Rx(phi).
 """
 from __future__ import annotations
 
@@ -32,6 +33,49 @@ def euler_rate_matrix_into(phi, theta, E):
     E[0, 0], E[0, 1], E[0, 2] = 1.0, 0.0, -st
     E[1, 0], E[1, 1], E[1, 2] = 0.0, cf, sf * ct
     E[2, 0], E[2, 1], E[2, 2] = 0.0, -sf, cf * ct
+
+
+@jit
+def quat_rotation_into(q, R):
+    """R_WB of a unit quaternion q = [w, x, y, z] into R (3x3), in place (the plant's kernels;
+    frames.R_from_unit_quat wraps it in a new array)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+
+
+# E(phi, theta) is singular at theta = +-pi/2; the inverse floors |cos theta| here, so Euler
+# rates there are huge but finite (the plant integrates body rates and never needs them).
+MIN_COS_THETA = 1e-9
+
+
+@jit
+def euler_rates_into(phi, theta, omega, out):
+    """[phi_dot, theta_dot, psi_dot] = E(phi, theta)^-1 omega into out (3,), rad/s, for body
+    rates omega (B, rad/s); |cos theta| floored at MIN_COS_THETA."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    if abs(ct) < MIN_COS_THETA:
+        ct = MIN_COS_THETA if ct >= 0.0 else -MIN_COS_THETA
+    psi_dot = (sf * omega[1] + cf * omega[2]) / ct
+    out[0] = omega[0] + st * psi_dot
+    out[1] = cf * omega[1] - sf * omega[2]
+    out[2] = psi_dot
+
+
+def euler_accelerations(phi: float, theta: float, eta: np.ndarray, omega_dot: np.ndarray) -> np.ndarray:
+    """d/dt [phi_dot, theta_dot, psi_dot] (rad/s^2) = E^-1 (omega_dot - dE/dt eta) for Euler
+    rates eta and the body angular acceleration omega_dot (B, rad/s^2)."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    phd, thd, psd = eta
+    Ed_eta = np.array([-ct * thd * psd,
+                       -sf * phd * thd + (cf * ct * phd - sf * st * thd) * psd,
+                       -cf * phd * thd - (sf * ct * phd + cf * st * thd) * psd])
+    out = np.empty(3)
+    euler_rates_into(phi, theta, np.asarray(omega_dot, float) - Ed_eta, out)
+    return out
 
 
 def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:

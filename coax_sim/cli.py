@@ -6,15 +6,22 @@ import json
 import sys
 from pathlib import Path
 
+from autopilot.app.cli import PROG as AUTOPILOT
 from autopilot.flight.control.design import ControllerConfig
 from autopilot.parameters import param_values
 from coax_cli.command import run_command
 from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS, add_estimator_flag
+from coax_cli.instance import check_free
+from coax_cli.logdir import check_log_dir
 from coax_model.airframe import load_airframe
 from coax_model.airframes.presets import PRESETS
+from coax_sim.metrics import goal_report
 from coax_sim.runner import fly
 from coax_sim.scenarios import SCENARIOS
 from coax_sim.split import fly_split
+from sitl.cli import PROG as SIMULATOR
+
+INSTANCE_USERS = (SIMULATOR, AUTOPILOT)  # the processes a run starts: each claims the instance
 
 
 def _add_fly(sub) -> None:
@@ -51,6 +58,8 @@ def _add_fly(sub) -> None:
 
 
 def _fly(args: argparse.Namespace) -> int:
+    if args.mode == "split":  # the two processes it starts must find their instance free
+        check_free(args.instance, *INSTANCE_USERS)
     plant_af = load_airframe(args.airframe)
     if args.plant_mass_scale != 1.0 or args.plant_inertia_scale != 1.0:
         plant_af_scaled = plant_af.scaled(args.plant_mass_scale, args.plant_inertia_scale)
@@ -68,7 +77,7 @@ def _fly(args: argparse.Namespace) -> int:
     if args.via == "mavsdk" and ctl != ControllerConfig():
         raise ValueError("--no-feedforward, --no-integral and --delay-samples set the controller of a scripted "
                          "flight; through MAVSDK the vehicle follows its parameters (COAX_FF_EN, COAX_INT_EN)")
-    out.mkdir(parents=True, exist_ok=True)
+    check_log_dir(out)
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
     if args.via == "mavsdk":
         from coax_sim.via_mavsdk import fly_via_mavsdk
@@ -98,9 +107,11 @@ def _fly(args: argparse.Namespace) -> int:
     result.data.save(out / "flight.npz")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     m = result.metrics
-    print(f"done: sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s (rtf {m['rtf']:.0f}x); "
-          f"position error rms {m['rms_pos_err_m'] * 1e3:.2f} mm, max {m['max_pos_err_m'] * 1e3:.2f} mm; "
-          f"attitude rms {m['rms_att_err_deg']:.3f} deg; servo saturation {m['servo_sat_fraction']:.3f}")
+    tracked = ("no tracking window flown" if m["rms_pos_err_m"] is None else
+               f"position error rms {m['rms_pos_err_m'] * 1e3:.2f} mm, max {m['max_pos_err_m'] * 1e3:.2f} mm; "
+               f"attitude rms {m['rms_att_err_deg']:.3f} deg")
+    print(f"done: sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s (rtf {m['rtf']:.0f}x); {tracked}; "
+          f"servo saturation {m['servo_sat_fraction']:.3f}")
     from autopilot.logger.flight_ulog import write_flight
     write_flight(result.data, out / "flight.ulg", param_values(ctl),
                  {"scenario": args.scenario, "seed": args.seed, "estimator": args.estimator,
@@ -110,6 +121,9 @@ def _fly(args: argparse.Namespace) -> int:
         from coax_sim.plot_log import plot_log
         for path in plot_log(out / "flight.ulg", out):
             print(f"wrote {path}")
+    if not m["goal_reached"]:  # the flight ran, but did not do what the scenario asks: exit 1
+        print(f"coax-sim: {args.scenario} did not reach its goal: {goal_report(m)}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -135,7 +149,8 @@ def _run(args: argparse.Namespace) -> int:
 
     from coax_sim.launcher import Pair
 
-    out = Path(args.log_dir or f"runs/sitl-{args.instance}")
+    check_free(args.instance, *INSTANCE_USERS)
+    out = check_log_dir(args.log_dir or f"runs/sitl-{args.instance}")
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):  # explicit: a shell may start us with SIGINT ignored
         signal.signal(sig, lambda *_: stop.append(1))

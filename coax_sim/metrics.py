@@ -1,6 +1,7 @@
 """Metrics of a flight (a ``runner.FlightData``, or a flight read back from its log): tracking of
-the TRUE position against the reference, estimation errors of EKF flights, and the run summary
-every flight mode writes (``run_metrics``). Paper frames (W z-up), SI units; angles in deg."""
+the TRUE position against the reference, estimation errors of EKF flights, whether the scenario
+reached its goal (``goal_metrics``), and the run summary every flight mode writes
+(``run_metrics``). Paper frames (W z-up), SI units; angles in deg."""
 from __future__ import annotations
 
 from typing import Any
@@ -10,6 +11,10 @@ from scipy.spatial.transform import Rotation
 
 from autopilot.commander.arming import Phase
 from coax_model.airframe import Airframe
+from coax_sim.scenarios import GOALS
+
+GOAL_RADIUS_M = 0.25  # a goal's tolerance on the true state, m (docs/control.md, "Goals")
+GOAL_GPS_SIGMAS = 3.0  # an EKF flight's tolerance grows by this many times its GPS error (RMS)
 
 
 def attitude_error_deg(euler_true: np.ndarray, euler_ref: np.ndarray) -> np.ndarray:
@@ -71,12 +76,60 @@ def tracking_metrics(data: Any, tau_max: float) -> dict:
     }
 
 
+def goal_error(data: Any, goal: str) -> float | None:
+    """The error a goal is judged by (m, true state; None if the flight ended before its tracking
+    window): altitude: the largest altitude error from the first step the reference is at its
+    final altitude (within 1 mm) to the window's end, i.e. it reached the altitude and held it;
+    hold, track: the largest position error over the window."""
+    t0, t1 = data.tracking
+    m = (data.t >= t0) & (data.t <= t1)
+    if not m.any():
+        return None
+    truth, ref = data.truth[m, :3], data.reference[m, :3]
+    if goal == "altitude":
+        at_top = np.flatnonzero(np.abs(ref[:, 2] - ref[-1, 2]) <= 1e-3)
+        k = at_top[0] if len(at_top) else len(ref) - 1  # a NaN reference (never armed) fails below
+        return float(np.max(np.abs(truth[k:, 2] - ref[k:, 2])))
+    return float(np.max(np.linalg.norm(truth - ref, axis=1)))
+
+
+def goal_metrics(data: Any, scenario: str, landed_and_disarmed: bool, gps_rms_horiz_err_m: float | None = None,
+                 crash: str | None = None) -> dict:
+    """Whether the scenario reached its goal (``scenarios.GOALS``): its ``goal_error`` within
+    goal_radius_m = GOAL_RADIUS_M + GOAL_GPS_SIGMAS x the GPS horizontal error RMS (EKF
+    flights), landed and disarmed at the end, and no crash (crash: the crash event's text, if
+    any). goal_failures names what failed, in that order."""
+    goal = GOALS[scenario]
+    radius = GOAL_RADIUS_M + GOAL_GPS_SIGMAS * (gps_rms_horiz_err_m or 0.0)
+    err = goal_error(data, goal)
+    failures = [name for name, failed in ((goal, err is None or not err <= radius),  # NaN fails
+                                          ("landed_and_disarmed", not landed_and_disarmed),
+                                          ("crashed", crash is not None)) if failed]
+    return {"goal": goal, "goal_error_m": err, "goal_radius_m": radius, "goal_reached": not failures,
+            "goal_failures": failures}
+
+
+def goal_report(metrics: dict) -> str:
+    """What failed of a run's goal (run_metrics' keys), in one line."""
+    goal, err = metrics["goal"], metrics["goal_error_m"]
+
+    def failure(name: str) -> str:
+        if name != goal:
+            return name
+        if err is None:
+            return f"{goal}: no tracking window flown"
+        return f"{goal}: error {err:.3f} m > {metrics['goal_radius_m']:.3g} m"
+    return "; ".join(failure(name) for name in metrics["goal_failures"])
+
+
 def run_metrics(data: Any, airframe: Airframe, *, scenario: str, seed: int, estimator: str, feedforward: bool,
-                dt: float, wall_time_s: float, sensor_preset: str, mode: str | None = None) -> dict:
+                dt: float, wall_time_s: float, sensor_preset: str, mode: str | None = None,
+                crash: str | None = None) -> dict:
     """The summary of one run (metrics.json): what was flown, its sim and wall time, the
-    tracking metrics against the plant's airframe, and for EKF flights the sensor preset and
-    the estimation metrics. dt: the controller period (s), the last row's length; mode: set
-    for a split flight."""
+    tracking metrics against the plant's airframe, for EKF flights the sensor preset and the
+    estimation metrics, and last whether it reached its goal (``goal_metrics``). dt: the
+    controller period (s), the last row's length; mode: set for a split flight; crash: the
+    crash event's text if the vehicle crashed."""
     sim_time = data.t[-1] + dt
     out: dict[str, Any] = {"scenario": scenario, "seed": seed, "estimator": estimator}
     if mode is not None:
@@ -87,4 +140,5 @@ def run_metrics(data: Any, airframe: Airframe, *, scenario: str, seed: int, esti
     if estimator == "ekf":
         out["sensor_preset"] = sensor_preset
         out.update(estimation_metrics(data))
+    out.update(goal_metrics(data, scenario, out["landed_and_disarmed"], out.get("gps_rms_horiz_err_m"), crash))
     return out

@@ -1,11 +1,11 @@
 """In-process flight runner: the truth plant and the flight stack in one loop, deterministic.
 
 Per controller period (1 / rate, 4 ms by default): the flight stack reads the state, returns a
-command, and the plant integrates its 1 kHz physics substeps with that command held.
+command, and the plant integrates its 1 kHz physics substeps with that command held. A crash or a
+plant fault (``sitl.core``) ends the flight there, with its text in the result.
 """
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -20,7 +20,11 @@ from coax_link.wire import ActuatorScaling, quantize_command, quantize_samples
 from coax_model.airframe import Airframe
 from coax_sim.metrics import run_metrics
 from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
-from sitl.core import SimulatorCore
+from sitl.core import SimulatorCore, crash_text, fault_text
+
+# sim s after the script's land command before an in-process flight gives up waiting for the
+# disarm (the flight ends at the disarm; an EKF helix lands from its top in about 21 s)
+LAND_TIMEOUT_S = 60.0
 
 
 @dataclass
@@ -51,6 +55,8 @@ class FlightData:
 class FlightResult:
     data: FlightData
     metrics: dict = field(default_factory=dict)
+    crash: str | None = None  # "crash at t = ..., impact ... m/s (part)" if the vehicle crashed
+    fault: str | None = None  # "physics stopped: <the plant's fault>" if the plant faulted
 
 
 def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airframe: Airframe,
@@ -78,7 +84,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     # each side scales the actuator controls with its own airframe, as over the wire
     ap_scaling, sim_scaling = ActuatorScaling.from_airframe(ap_airframe), ActuatorScaling.from_airframe(plant_airframe)
     script = build_script(scenario, ground_position(ap_airframe), params)
-    t_stop = max_time_s if max_time_s is not None else script.t_land + 20.0
+    t_stop = max_time_s if max_time_s is not None else script.t_land + LAND_TIMEOUT_S
     n_max = int(np.ceil(t_stop / dt)) + 1
     rows = {k: np.zeros((n_max,) + s) for k, s in dict(
         t=(), truth=(18,), estimate=(16,), reference=(15,), reference_yaw=(3,), q_ref=(8,),
@@ -116,8 +122,11 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         rows["applied"][k] = core.applied_inputs()
         phases[k] = phase = stack.phase.value
         core.advance()
-        if not math.isfinite(plant.state.sum()):
-            raise FloatingPointError(f"the plant state diverged at t = {t:.3f} s")
+        for event in core.take_events():
+            if progress:
+                progress(event.text)
+        if plant.crash is not None or plant.fault is not None:
+            break
         if progress and t >= next_report:
             next_report += progress_every_s
             rtf = t / max(time.perf_counter() - wall0, 1e-9)
@@ -130,7 +139,8 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     n = k + 1
     data = FlightData(**{key: v[:n] for key, v in rows.items()}, phase=phases[:n].astype(str),
                       tracking=script.tracking, **log.arrays())
+    crash = crash_text(plant.crash) if plant.crash is not None else None
     out = run_metrics(data, plant_airframe, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=dt, wall_time_s=time.perf_counter() - wall0,
-                      sensor_preset=sensor_preset)
-    return FlightResult(data, out)
+                      sensor_preset=sensor_preset, crash=crash)
+    return FlightResult(data, out, crash, fault_text(plant.fault) if plant.fault is not None else None)

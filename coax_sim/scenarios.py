@@ -15,6 +15,9 @@ from autopilot.flight.stack import FlightStack
 from autopilot.flight.trajectories import Helix, Hover, Square, Takeoff, Trajectory
 
 SCENARIOS = ("takeoff", "hover", "helix", "square")
+# What each scenario must achieve over its tracking window (coax_sim.metrics.goal_metrics):
+# reach the altitude and hold it, hold the position, track the path.
+GOALS = {"takeoff": "altitude", "hover": "hold", "helix": "track", "square": "track"}
 T_TAKEOFF = 2.0  # s: arm from 0 (once the estimator is ready), take off at 2
 
 

@@ -20,6 +20,8 @@ from coax_model.airframe import load_airframe
 from coax_sim.metrics import run_metrics
 from coax_sim.runner import FlightData, FlightResult
 from coax_sim.scenarios import ScenarioParams, build_script, ground_position
+from sitl.core import CRASH_PREFIX, FAULT_PREFIX
+from sitl.truth_log import TRUTH_FILE, read_truth
 
 READY_TIMEOUT_S = 30.0
 
@@ -51,8 +53,9 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
               *CONTROLLER_FLAGS.argv(controller)]
     if airframe_path:
         sim_cmd += ["--airframe", airframe_path]
-    if autopilot_airframe_path or airframe_path:
-        ap_cmd += ["--airframe", autopilot_airframe_path or airframe_path]
+    ap_airframe_path = autopilot_airframe_path or airframe_path
+    if ap_airframe_path:
+        ap_cmd += ["--airframe", ap_airframe_path]
     if cpu is not None:  # both on one core: the cheapest lockstep round trips (docs/px4-reference.md#lockstep-costs)
         sim_cmd += ["--cpu", str(cpu)]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -73,6 +76,7 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
         ap = subprocess.Popen(pre + ap_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                               bufsize=1)
         lines, t_end = [], time.monotonic() + timeout_s
+        assert ap.stdout is not None  # stdout=PIPE
         for line in ap.stdout:  # progress lines to the console as they come
             lines.append(line)
             if line.startswith("autopilot: t =") and progress is not None:
@@ -89,29 +93,40 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
         _stop(sim)
         sim_log.close()
     wall = time.perf_counter() - wall0
-    ap_af = load_airframe(autopilot_airframe_path or airframe_path)
+    ap_af = load_airframe(ap_airframe_path)
     plant_af = load_airframe(airframe_path)
     script = build_script(scenario, ground_position(ap_af), params)
     data = merge_logs(out_dir, script.tracking)
+    crash, fault = simulator_events(out_dir)
     out = run_metrics(data, plant_af, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=data.t[1] - data.t[0],
-                      wall_time_s=wall, sensor_preset=sensor_preset, mode="split")
+                      wall_time_s=wall, sensor_preset=sensor_preset, mode="split", crash=crash)
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
-    return FlightResult(data, out)
+    return FlightResult(data, out, crash, fault)
+
+
+def simulator_events(out_dir: Path) -> tuple[str | None, str | None]:
+    """The texts of the crash and of the fault events in the run folder's truth log (None for
+    one that did not happen), as ``FlightResult`` has them."""
+    texts = [text for _, text in read_truth(out_dir / TRUTH_FILE).events]
+    crash = next((text for text in texts if text.startswith(CRASH_PREFIX)), None)
+    fault = next((text for text in texts if text.startswith(FAULT_PREFIX)), None)
+    return crash, fault
 
 
 def merge_logs(out_dir: Path, tracking: tuple[float, float]) -> FlightData:
     """One FlightData from the simulator's truth log and the autopilot's log, rows matched by
     time stamp: the steps both logged (the simulator also logs the steps it free-ran before the
     autopilot's first reply, or held while it was gone). Raises if they share none."""
-    with np.load(out_dir / "sim_truth.npz") as sim, np.load(out_dir / "autopilot.npz") as ap:
-        us_sim, us_ap = np.round(sim["t"] * 1e6).astype(np.int64), np.round(ap["t"] * 1e6).astype(np.int64)
+    sim = read_truth(out_dir / TRUTH_FILE)
+    with np.load(out_dir / "autopilot.npz") as ap:
+        us_sim, us_ap = np.round(sim.t * 1e6).astype(np.int64), np.round(ap["t"] * 1e6).astype(np.int64)
         _, i, j = np.intersect1d(us_sim, us_ap, assume_unique=True, return_indices=True)
         if len(i) == 0:
             raise ValueError("the two logs share no time stamp")
         empty = {"imu": np.zeros((0, 7)), "gps": np.zeros((0, 7)), "baro": np.zeros((0, 2))}
         raw = {k: ap[k] if k in ap.files else v for k, v in empty.items()}
-        return FlightData(t=ap["t"][j], truth=sim["state"][i], estimate=ap["estimate"][j],
+        return FlightData(t=ap["t"][j], truth=sim.state[i], estimate=ap["estimate"][j],
                           reference=ap["reference"][j], reference_yaw=ap["reference_yaw"][j],
-                          q_ref=ap["q_ref"][j], command=ap["command"][j], applied=sim["applied"][i],
+                          q_ref=ap["q_ref"][j], command=ap["command"][j], applied=sim.applied[i],
                           phase=ap["phase"][j], tracking=tracking, **raw)

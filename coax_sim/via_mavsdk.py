@@ -25,6 +25,7 @@ from coax_sim.metrics import estimation_metrics, tracking_metrics
 from coax_sim.runner import FlightData
 from coax_sim.scenarios import ScenarioParams
 from coax_sim.split import merge_logs
+from sitl.truth_log import TRUTH_FILE, read_truth
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
            "offboard_helix": "offboard_helix"}
@@ -108,8 +109,8 @@ class PathCheck:
 
 def check_flight(truth_path: Path, scenario: str, argv: list[str], rest_height: float) -> PathCheck:
     """Judge a flight from the simulator's truth log against the script's planned path."""
-    with np.load(truth_path) as f:
-        t, X, applied = f["t"], f["state"], f["applied"]
+    truth = read_truth(truth_path)
+    t, X, applied = truth.t, truth.state, truth.applied
     nea = np.column_stack([X[:, 1], X[:, 0], X[:, 2] - rest_height])
     poly, mission = planned_path(scenario, argv)
     path = poly[1:-1]
@@ -167,7 +168,7 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
         code = _run_script(cmd, out_dir / "gcs_script.log", say)
     wall = time.perf_counter() - wall0
     af = load_airframe(airframe)
-    check = check_flight(out_dir / "sim_truth.npz", scenario, argv, af.rest_height)
+    check = check_flight(out_dir / TRUTH_FILE, scenario, argv, af.rest_height)
     with np.load(out_dir / "autopilot.npz") as ap:
         flying = ap["t"][ap["phase"] == Phase.FLYING.value]
     tracking = (float(flying[0]) + SETTLE_S, float(flying[-1])) if len(flying) else (0.0, 0.0)

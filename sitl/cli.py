@@ -7,19 +7,26 @@ lockstep. ``open-loop`` integrates the plant under an input table.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import signal
 import sys
 from typing import TYPE_CHECKING
 
-from coax_cli.command import run_command
+from coax_cli.command import InputError, run_command
 from coax_cli.flags import ConfigFlags, Flag
+from coax_cli.instance import check_instance, claim_instance
+from coax_cli.logdir import check_log_dir
 from coax_model.airframe import load_airframe
 from sitl.open_loop import OUTPUT_COLUMNS, open_loop
 from sitl.plant import PlantOptions
+from sitl.step_limit import check_step
 
 if TYPE_CHECKING:
     from sitl.hil_server import HilServer
+
+PROG = "coax-sitl"
+PORT_MAX = 65535
 
 PLANT_FLAGS = ConfigFlags(PlantOptions, {
     "ideal_actuators": Flag("no rotor lag, no saturation"), "ground": Flag("no ground contact"),
@@ -27,47 +34,75 @@ PLANT_FLAGS = ConfigFlags(PlantOptions, {
 
 
 def _open_loop(args: argparse.Namespace) -> int:
+    from sitl.core import crash_text, fault_text
+
     airframe = load_airframe(args.airframe)
     plant, final = open_loop(args.inputs, airframe, PLANT_FLAGS.build(args), args.x0, args.out)
+    if plant.crash is not None:
+        print(f"coax-sitl: {crash_text(plant.crash)}", file=sys.stderr)
+    if plant.fault is not None:  # the rows from the fault on hold the last finite state
+        print(f"coax-sitl: {fault_text(plant.fault)}", file=sys.stderr)
     if args.out:
         print(f"wrote {args.out}")
     else:
         values = [plant.t, *final[:16], *plant.applied_inputs(), plant.energy()]
         for name, v in zip(OUTPUT_COLUMNS, values, strict=True):
             print(f"{name:>12} = {v:.15g}")
-    return 0
+    return 0 if plant.fault is None else 1
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from sitl.core import SimulatorCore, TruthLog
-    from sitl.hil_server import HilServer, pin_to_cpu, write_outputs
-
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
                         format="coax-sitl: %(message)s", stream=sys.stderr)
+    with _claim(args):
+        return _simulate(args)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from sitl.core import SimulatorCore
+    from sitl.hil_server import HilServer, pin_to_cpu, write_outputs
+    from sitl.truth_log import TRUTH_FILE, TruthLog
+
+    log_dir = check_log_dir(args.log_dir) if args.log_dir else None
     if args.cpu is not None:
         pin_to_cpu(args.cpu)
     airframe = load_airframe(args.airframe)
     _warm_up(airframe, args.sensor_preset)
     core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset)
+    check_step(core.plant)  # the airframe's physics.rate_hz against RK4's stability limit
     stopper = _StopOnSignal()
     previous = {sig: signal.signal(sig, stopper) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
             server = HilServer(core, instance=args.instance, host=args.host, port=args.port, udp_port=args.udp,
                                speed_factor=args.speed_factor, reply_timeout=args.reply_timeout,
-                               max_time_s=args.max_time, truth_log=TruthLog() if args.log_dir else None)
+                               max_time_s=args.max_time, truth_log=TruthLog(log_dir / TRUTH_FILE) if log_dir else None)
         except OSError as e:  # e.g. the port is taken
             raise ValueError(f"cannot open the simulator link: {e.strerror or e}") from None
         stopper.attach(server)
         try:
             server.serve()
         finally:
-            if args.log_dir:
-                print(f"coax-sitl: wrote {write_outputs(server, args.log_dir)}/sim_truth.npz", file=sys.stderr)
+            if log_dir:
+                write_outputs(server, log_dir)
+                print(f"coax-sitl: wrote {log_dir / TRUTH_FILE}", file=sys.stderr)
     finally:
         for sig, h in previous.items():
             signal.signal(sig, h)
     return 0
+
+
+def _claim(args: argparse.Namespace) -> contextlib.AbstractContextManager:
+    """Check the instance and the ports; claim the instance (held in the ``with``) when it names
+    the TCP port: a second ``coax-sitl --instance 3`` then fails at once, "instance 3 is in use
+    by pid N", before its warm-up."""
+    check_instance(args.instance)
+    for flag, port, lo in (("--port", args.port, 0), ("--udp", args.udp, 1)):
+        if port is not None and not lo <= port <= PORT_MAX:
+            raise InputError(f"{flag} {port}: must be {lo}..{PORT_MAX}")
+    if args.port is None and args.udp is None:
+        return claim_instance(args.instance, PROG)
+    return contextlib.nullcontext()
 
 
 class _StopOnSignal:
@@ -115,15 +150,15 @@ def _add_serve_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reply-timeout", type=float, default=1.0, metavar="S",
                    help="wall seconds without HIL_ACTUATOR_CONTROLS before the autopilot counts as gone (default 1)")
     p.add_argument("--max-time", type=float, metavar="T", help="stop by itself at sim time T s")
-    p.add_argument("--log-dir", metavar="DIR", help="write DIR/sim_truth.npz (t, state, applied inputs) and "
-                                                    "DIR/sim_stats.json when it stops")
+    p.add_argument("--log-dir", metavar="DIR", help="write DIR/sim_truth.bin (t, state, applied inputs, events) "
+                                                    "as it flies and DIR/sim_stats.json when it stops")
     p.add_argument("--cpu", type=int, metavar="N", help="pin the process to CPU N")
     p.add_argument("--quiet", action="store_true", help="log warnings only")
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
-        prog="coax-sitl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="Without a subcommand the options are those of 'serve', e.g.\n"
                "  coax-sitl --instance 0 --speed-factor 0 --seed 1 --sensor-preset paper")
     sub = ap.add_subparsers(dest="command", required=True)

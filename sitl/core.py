@@ -18,10 +18,21 @@ disarmed_kd rate, re-evaluated at every physics step and clipped to tau_max by t
 The battery (``sitl.battery``) is drained at every tick by the rotor speeds the plant has (the
 rotor states, not the command) and reported as a BatterySample every ``battery_every`` ticks
 (about ``STATUS_RATE_HZ``), from tick 0; it draws no random numbers and feeds nothing back.
+
+A crash (``Plant.crash``: the vehicle hit the ground with something else than its feet, or too
+fast) changes nothing here: the physics goes on and the vehicle lies where it fell. A fault
+(``Plant.fault``: a non-finite command, or a step whose result was not finite) stops the
+physics for good: the plant keeps its last finite state, and the clock, the sensors and the
+battery go on, the sensors seeing the vehicle at rest at its last pose (no velocity, rates or
+acceleration), so an autopilot in lockstep keeps its clock and its failsafes. ``take_events``
+returns each of the two once, as the line the simulator reports.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from coax_model.airframe import Airframe
 from coax_model.airframes.presets import sensor_config
@@ -29,8 +40,30 @@ from coax_model.dynamics import hover_input
 from coax_model.frames import Home
 from coax_model.samples import TruthSample
 from sitl.battery import STATUS_RATE_HZ, BatteryModel
-from sitl.plant import Plant, PlantOptions
+from sitl.plant import Crash, Plant, PlantOptions
 from sitl.sensors import SensorSuite, truth_from_plant
+
+
+@dataclass(frozen=True)
+class SimEvent:
+    """A crash or a fault of the simulated vehicle, as the simulator reports it (its log, a
+    STATUSTEXT to the autopilot, the truth log)."""
+    t: float  # sim time, s
+    severity: int  # MAV_SEVERITY_CRITICAL (crash) or MAV_SEVERITY_EMERGENCY (fault)
+    text: str
+
+
+CRASH_PREFIX, FAULT_PREFIX = "crash at t = ", "physics stopped: "  # how the two events' texts begin
+
+
+def crash_text(crash: Crash) -> str:
+    """E.g. "crash at t = 12.345 s, impact 6.1 m/s (rotor)"."""
+    return f"{CRASH_PREFIX}{crash.t:.3f} s, impact {crash.impact_speed_mps:.1f} m/s ({crash.part})"
+
+
+def fault_text(fault: str) -> str:
+    """E.g. "physics stopped: non-finite command [0.1, nan, 0, 0] at t = 3.204 s"."""
+    return FAULT_PREFIX + fault
 
 
 class SimulatorCore:
@@ -67,6 +100,8 @@ class SimulatorCore:
         self.command = np.zeros(4)  # [tau_p, tau_r, w1, w2] held while armed
         self._u = np.zeros(4)  # what the plant is given for the period (disarmed: 0 + hold)
         self._sensed = False  # sensor_step() done for this tick
+        self._told_crash = self._told_fault = False  # take_events() returned them
+        self._at_rest: TruthSample | None = None  # what the sensors see once the plant faulted
 
     @property
     def t(self) -> float:
@@ -82,6 +117,23 @@ class SimulatorCore:
         """The plant state [q (8), qd (8), w1, w2] (a view)."""
         return self.plant.state
 
+    @property
+    def fault(self) -> str | None:
+        """The plant's fault (then the physics has stopped), None while it runs."""
+        return self.plant.fault
+
+    def take_events(self) -> list[SimEvent]:
+        """The crash and the fault not returned before (each once, in that order)."""
+        events = []
+        crash, fault = self.plant.crash, self.plant.fault
+        if crash is not None and not self._told_crash:
+            self._told_crash = True
+            events.append(SimEvent(crash.t, mavlink.MAV_SEVERITY_CRITICAL, crash_text(crash)))
+        if fault is not None and not self._told_fault:
+            self._told_fault = True
+            events.append(SimEvent(self.plant.t, mavlink.MAV_SEVERITY_EMERGENCY, fault_text(fault)))
+        return events
+
     def sensor_step(self, want_truth: bool = True) -> tuple[list, TruthSample | None]:
         """The samples due at this tick (SensorSuite order: IMU, servo, baro, mag, GPS; none
         without sensors; then the BatterySample when due) and the truth they were taken from
@@ -89,7 +141,7 @@ class SimulatorCore:
         if self._sensed:
             raise RuntimeError(f"sensor_step() called twice at tick {self.tick}; call advance() first")
         need = want_truth or self.sensors is not None
-        truth = truth_from_plant(self.plant) if need else None
+        truth = self._truth() if need else None
         samples = self.sensors.update(truth) if self.sensors is not None and truth is not None else []
         t, state = self.t, self.plant.state
         self.battery.update(t, float(state[16]), float(state[17]))
@@ -97,6 +149,14 @@ class SimulatorCore:
             samples.append(self.battery.sample(t))
         self._sensed = True
         return samples, truth
+
+    def _truth(self) -> TruthSample:
+        if self.plant.fault is None:
+            return truth_from_plant(self.plant)
+        if self._at_rest is None:
+            now, zero = truth_from_plant(self.plant), np.zeros(3)
+            self._at_rest = replace(now, vel_w=zero, acc_w=zero, omega_b=zero)
+        return replace(self._at_rest, t=self.t)
 
     def apply(self, cmd, armed: bool) -> None:
         """The command [tau_p, tau_r, w1, w2] (N m, N m, rad/s) to hold for the next period, and
@@ -125,7 +185,8 @@ class SimulatorCore:
         return u
 
     def advance(self) -> None:
-        """Integrate one sensor period (``substeps`` physics steps) and move to the next tick."""
+        """Integrate one sensor period (``substeps`` physics steps; the plant takes none once it
+        faulted) and move to the next tick."""
         if not self._sensed:
             raise RuntimeError(f"advance() without sensor_step() at tick {self.tick}: the sensors must see every tick")
         if self.armed or not self._hold:
@@ -136,36 +197,3 @@ class SimulatorCore:
         self.tick += 1
         self._sensed = False
 
-
-class TruthLog:
-    """Per-period rows of a flight on the simulator side: t, the plant state at the start of
-    the period, the inputs the rigid body receives, the held command and the armed flag.
-    ``save(path)`` writes an npz (t, state (n, 18), applied (n, 4), command (n, 4), armed)."""
-
-    CHUNK = 4096
-
-    def __init__(self) -> None:
-        self._chunks: list[np.ndarray] = []
-        self._row = self.CHUNK
-        self.n = 0
-
-    def record(self, core: SimulatorCore) -> None:
-        if self._row == self.CHUNK:
-            self._chunks.append(np.empty((self.CHUNK, 28)))
-            self._row = 0
-        r = self._chunks[-1][self._row]
-        r[0] = core.t
-        r[1:19] = core.plant.state
-        r[19:23] = core.applied_inputs()
-        r[23:27] = core.command
-        r[27] = core.armed
-        self._row += 1
-        self.n += 1
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        a = np.concatenate(self._chunks)[:self.n] if self._chunks else np.zeros((0, 28))
-        return {"t": a[:, 0], "state": a[:, 1:19], "applied": a[:, 19:23], "command": a[:, 23:27],
-                "armed": a[:, 27].astype(bool)}
-
-    def save(self, path) -> None:
-        np.savez_compressed(path, **self.arrays())  # type: ignore[arg-type]  # numpy's stub: **kwds as bool

@@ -9,8 +9,13 @@
 
 Per sensor step the simulator sends one buffer: [HIL_STATE_QUATERNION] [HIL_GPS] [DEBUG_VECT
 SERVO_ENC] [BATTERY_STATUS] HIL_SENSOR (id 0, closes the step). When a step advances (lockstep
-on the replies' time_usec, free-run until the first reply, pacing to ``speed_factor``, when the
-autopilot counts as gone) is ``sitl.pacing.Pacer``'s decision; this module does the sockets.
+on the replies' time_usec from a connection's first step, free-run when that gets no reply,
+pacing to ``speed_factor``, when the autopilot counts as gone) is ``sitl.pacing.Pacer``'s
+decision; this module does the sockets.
+
+A crash or a fault of the vehicle (``SimulatorCore.take_events``) is reported once, after the
+step that found it: a log line, an event in the truth log, and a STATUSTEXT to the autopilot
+(before the next step). After a fault the lockstep goes on over the stopped physics.
 
 Autopilot gone (socket closed, or the pacer's reply timeout): the vehicle is held (no physics
 step), it is logged, and the next autopilot that connects continues the same flight from the
@@ -32,15 +37,16 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from coax_link import wire
-from sitl.core import SimulatorCore, TruthLog
+from sitl.core import SimEvent, SimulatorCore
 from sitl.pacing import Action, Pacer
+from sitl.truth_log import TruthLog
 
 log = logging.getLogger("coax_sitl.hil_server")
 
 POLL_S = 0.1  # socket timeout slice: how quickly stop() is noticed
 HEARTBEAT_WAIT_S = 30.0  # a connected peer must send its HEARTBEAT within this (TCP)
 UDP_PROBE_S = 0.5
-LOG_EVERY_S = 5.0  # rate limit of the clip / reject warnings
+LOG_EVERY_S = 5.0  # rate limit of the clip warnings
 
 
 class _Gone(Exception):
@@ -202,7 +208,7 @@ class HilServer:
     ``udp_port``: use UDP to the autopilot's port instead. ``truth_interval_us``: the initial
     HIL_STATE_QUATERNION interval (0 = every step, -1 = off; SET_MESSAGE_INTERVAL changes it).
     ``max_time_s``: stop by itself at this sim time. ``truth_log``: a TruthLog to record every
-    step into. ``stats`` counts steps, connections, clipped and rejected commands.
+    step into. ``stats`` counts steps, connections and clipped commands.
     """
 
     def __init__(self, core: SimulatorCore, *, instance: int = 0, host: str = "127.0.0.1",
@@ -222,10 +228,9 @@ class HilServer:
         self._bundle_usec = -1
         self._cmd = np.zeros(4)
         self._armed = False
-        self._last_warn = {"clip": -math.inf, "nan": -math.inf}
+        self._last_clip_warning = -math.inf
         self.stats = {"steps": 0, "lockstep_steps": 0, "free_steps": 0, "connections": 0, "holds": 0,
-                      "clipped_values": 0, "clipped_msgs": 0, "rejected_nan": 0, "actuator_msgs": 0,
-                      "bad_data": 0}
+                      "clipped_values": 0, "clipped_msgs": 0, "actuator_msgs": 0, "bad_data": 0}
         self._link: _TcpLink | _UdpLink
         if udp_port is not None:
             self._link = _UdpLink(host, int(udp_port))
@@ -267,9 +272,8 @@ class HilServer:
             self._link.close()
             s = self.stats
             log.info("stopped at t = %.3f s after %d steps (%d lockstep, %d free-run), %d connection(s); "
-                     "clipped %d value(s) in %d message(s); rejected %d NaN message(s)", self.core.t, s["steps"],
-                     s["lockstep_steps"], s["free_steps"], s["connections"], s["clipped_values"],
-                     s["clipped_msgs"], s["rejected_nan"])
+                     "clipped %d value(s) in %d message(s)", self.core.t, s["steps"], s["lockstep_steps"],
+                     s["free_steps"], s["connections"], s["clipped_values"], s["clipped_msgs"])
 
     def _gone(self, why: str) -> None:
         self.stats["holds"] += 1
@@ -315,10 +319,19 @@ class HilServer:
                 self.truth_log.record(core)
             core.advance()
             stats["steps"] += 1
+            for event in core.take_events():
+                self._report(event)
             self._bundle = None
             delay = pacer.sleep_s(core.time_usec, time.monotonic())
             if delay > 0.0:
                 time.sleep(delay)
+
+    def _report(self, event: SimEvent) -> None:
+        """A crash or a fault, once: the log, the truth log and a STATUSTEXT to the autopilot."""
+        log.warning("%s", event.text)
+        if self.truth_log is not None:
+            self.truth_log.event(event.t, event.text)
+        self._link.send(wire.pack(self._tx, wire.encode_statustext(event.severity, event.text)))
 
     def _make_bundle(self) -> bytes:
         core = self.core
@@ -344,19 +357,13 @@ class HilServer:
                 log.info("first HIL_ACTUATOR_CONTROLS (time_usec %d) at t = %.3f s: lockstep", m.time_usec,
                          self.core.t)
             self.pacer.reply(m.time_usec, now)
-            try:
-                c = wire.decode_actuator_controls(m, self.scaling)
-            except wire.WireError as e:
-                self.stats["rejected_nan"] += 1
-                self._warn("nan", f"rejected: {e}; keeping the previous command "
-                                  f"({self.stats['rejected_nan']} so far)")
-                return
+            c = wire.decode_actuator_controls(m, self.scaling)  # a NaN faults the plant (core.take_events)
             self._cmd[:] = c.cmd
             self._armed = c.armed
             if c.clipped:
                 self.stats["clipped_values"] += c.clipped
                 self.stats["clipped_msgs"] += 1
-                self._warn("clip", f"HIL_ACTUATOR_CONTROLS at t = {c.t:.3f} s out of range: {c.clipped} "
+                self._warn_clipped(f"HIL_ACTUATOR_CONTROLS at t = {c.t:.3f} s out of range: {c.clipped} "
                                    f"control(s) clipped ({self.stats['clipped_values']} so far)")
         elif mid == wire.MSG_COMMAND_LONG:
             self._command(m)
@@ -379,21 +386,23 @@ class HilServer:
         ack = wire.encode_command_ack(m.command, result, m.get_srcSystem(), m.get_srcComponent())
         self._link.send(wire.pack(self._tx, ack))
 
-    def _warn(self, key: str, text: str) -> None:
+    def _warn_clipped(self, text: str) -> None:
         now = time.monotonic()
-        if now - self._last_warn[key] >= LOG_EVERY_S:
-            self._last_warn[key] = now
+        if now - self._last_clip_warning >= LOG_EVERY_S:
+            self._last_clip_warning = now
             log.warning(text)
 
 
-def write_outputs(server: HilServer, log_dir: str | Path) -> Path:
-    """Write the truth log (sim_truth.npz) and the counters (sim_stats.json) to log_dir."""
-    d = Path(log_dir)
-    d.mkdir(parents=True, exist_ok=True)
+def write_outputs(server: HilServer, log_dir: str | Path) -> None:
+    """At stop: close the truth log (written as the flight went: this writes its last second)
+    and write the counters (sim_stats.json) to log_dir; a failed write is a warning."""
     if server.truth_log is not None:
-        server.truth_log.save(d / "sim_truth.npz")
-    (d / "sim_stats.json").write_text(json.dumps({**server.stats, "t_end_s": server.core.t}, indent=2) + "\n")
-    return d
+        server.truth_log.close()
+    stats = Path(log_dir) / "sim_stats.json"
+    try:
+        stats.write_text(json.dumps({**server.stats, "t_end_s": server.core.t}, indent=2) + "\n")
+    except OSError as e:
+        log.warning("cannot write %s: %s", stats, e.strerror or e)
 
 
 def pin_to_cpu(cpu: int) -> None:

@@ -14,14 +14,12 @@ from typing import TextIO
 
 import numpy as np
 
-from sitl.plant import STATE_NAMES, Plant, PlantOptions
+from coax_cli.command import InputError
+from sitl.plant import STATE_NAMES, Plant, PlantOptions, resting_height
+from sitl.step_limit import check_step
 
 INPUT_COLUMNS = ("t", "tau_p", "tau_r", "w1", "w2")
 OUTPUT_COLUMNS = ("t", *STATE_NAMES, "tau_p", "tau_r", "w1", "w2", "energy")
-
-
-class InputError(ValueError):
-    """A malformed input table or initial-state string; the message names row and column."""
 
 
 @dataclass(frozen=True)
@@ -74,18 +72,24 @@ def parse_state(text: str, base: np.ndarray) -> np.ndarray:
         if not sep or name not in STATE_NAMES:
             raise InputError(f"--x0: '{item}': expected NAME=VALUE with NAME one of {' '.join(STATE_NAMES)}")
         try:
-            x[STATE_NAMES.index(name)] = float(value)
+            v = float(value)
         except ValueError:
             raise InputError(f"--x0: '{item}': not a number") from None
+        if not math.isfinite(v):
+            raise InputError(f"--x0: '{item}': not finite")
+        x[STATE_NAMES.index(name)] = v
     return x
 
 
 def initial_state(plant: Plant, table: InputTable, x0: str | None) -> np.ndarray:
-    """Default: at rest on the ground (or at the origin without ground); rotors at the first command."""
+    """Default: at rest on the ground (without z in x0, on its lowest contact point at the
+    attitude given), or at the origin without ground; rotors at the first command."""
     X = np.zeros(18)
     if plant.options.ground:
-        X[2] = plant.airframe.rest_height
+        X[2] = math.nan  # z not given
     X[:16] = parse_state(x0 or "", X[:16])
+    if math.isnan(X[2]):
+        X[2] = resting_height(plant.airframe, X)
     X[16:18] = np.clip(table.u[0, 2:], 0.0, plant.airframe.rotor.w_max)
     return X
 
@@ -126,11 +130,19 @@ def _output_row(plant: Plant, t: float, cmd: np.ndarray) -> list[str]:
 
 def open_loop(inputs: str | Path, airframe, options: PlantOptions, x0: str | None = None,
               out_path: str | Path | None = None) -> tuple[Plant, np.ndarray]:
-    """Run an input file through a new plant; write OUT.csv if ``out_path`` is given."""
+    """Run an input file through a new plant; write OUT.csv if ``out_path`` is given (its
+    folder is created if missing, as PX4 creates its log folder)."""
     table = read_inputs(inputs)
     plant = Plant(airframe, options)
-    plant.state[:] = initial_state(plant, table, x0)
+    check_step(plant)
+    plant.set_state(initial_state(plant, table, x0))
     if out_path is None:
         return plant, run(plant, table)
-    with open(out_path, "w", newline="") as f:
+    out = Path(out_path)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        f = open(out, "w", newline="")
+    except OSError as e:
+        raise InputError(f"--out {out}: cannot write: {e.strerror or e}") from None
+    with f:
         return plant, run(plant, table, f)

@@ -5,16 +5,20 @@ messages went out), ``reply`` (a HIL_ACTUATOR_CONTROLS with its time_usec), each
 time ``now`` (s, monotonic); ``next(now)`` answers what to do for the step in flight, and
 ``sleep_s`` how long to sleep after a step. The rules:
 
-- Free-run until the connection's first reply: a step advances with the current (zero,
-  disarmed) command when its slot ends, the slots paced at speed_factor x wall time (1 x when
-  speed_factor is 0), after the socket was read at least once (also when behind the pace).
-- Lockstep from the first reply on: a step advances only once a reply with time_usec >= the
-  step's has arrived. A first reply that came during the free-run for an earlier step makes the
-  step in flight wait for its own.
+- Lockstep from the connection's first step: a step advances only once a reply with time_usec
+  >= the step's has arrived. So a flight does not depend on how fast the autopilot answers its
+  first step (split flights are repeatable).
+- Start-up grace: if the connection's first step gets no reply within ``reply_timeout`` s, the
+  autopilot is not in lockstep yet (PX4 may need sensor time before its first output) and the
+  simulator free-runs: a step advances with the current (zero, disarmed) command when its slot
+  ends, the slots paced at speed_factor x wall time (1 x when speed_factor is 0) from the end
+  of the grace, after the socket was read at least once (also when behind the pace). A first
+  reply that came during the free-run for an earlier step makes the step in flight wait for
+  its own; lockstep from then on.
 - Gone: ``reply_timeout`` s of wall time in lockstep without a reply newer than any before
   (replies to earlier steps, e.g. an autopilot catching up on a free-run backlog, count).
 - Pace: in lockstep, speed_factor S > 0 keeps sim time at most S x wall time since ``begin``
-  (``sleep_s``); 0 never sleeps.
+  (or the start of the free-run) (``sleep_s``); 0 never sleeps.
 
 Sim times are time_usec (the steps' clock), wall times seconds.
 """
@@ -47,12 +51,14 @@ class Pacer:
         self.begin(0.0, 0)
 
     def begin(self, now: float, time_usec: int) -> None:
-        """A new connection at wall time now, sim time time_usec: free-run until its first reply."""
+        """A new connection at wall time now, sim time time_usec: its first step waits for its
+        reply (up to reply_timeout, then free-run until the first reply)."""
         self._wall0, self._sim0 = now, time_usec
         self.lockstep = False  # a reply has arrived on this connection
+        self.free_run = False  # the start-up grace ran out without a reply
         self.reply_usec = -1  # the newest reply's time_usec
         self._step_usec = 0
-        self._awaiting = False  # the step in flight waits for its reply (or the gone timer runs)
+        self._awaiting = False  # the step in flight waits for its reply (the grace or gone timer runs)
         self._deadline = math.inf
         self._polled = False
 
@@ -67,7 +73,7 @@ class Pacer:
     def sent(self, time_usec: int, now: float) -> None:
         """The step of time_usec went out at now."""
         self._step_usec = time_usec
-        self._awaiting = self.lockstep
+        self._awaiting = self.lockstep or not self.free_run
         self._polled = False
         if self._awaiting:
             self._deadline = now + self.reply_timeout
@@ -82,10 +88,15 @@ class Pacer:
         if remaining > 0.0 or not self._polled:
             self._polled = True
             return Action.WAIT, max(remaining, 0.0)
+        if self._awaiting:
+            if self.lockstep:
+                return Action.GONE, 0.0
+            # the start-up grace ran out: free-run, the slots paced from now on
+            self.free_run, self._awaiting = True, False
+            self._wall0, self._sim0 = now, self._step_usec + self.period_us
+            return Action.FREE, 0.0
         if not self.lockstep:
             return Action.FREE, 0.0
-        if self._awaiting:
-            return Action.GONE, 0.0
         self._awaiting = True  # the first reply came during this step's free-run: wait for ours
         self._deadline = now + self.reply_timeout
         return Action.WAIT, self.reply_timeout

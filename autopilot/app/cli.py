@@ -8,9 +8,13 @@ import numpy as np
 
 from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design
 from autopilot.parameters import param_values
-from coax_cli.command import run_command
+from coax_cli.command import InputError, run_command
 from coax_cli.flight_flags import CONTROLLER_FLAGS, DESIGN_FLAGS, SCENARIO_FLAGS, add_estimator_flag
+from coax_cli.instance import claim_instance
+from coax_cli.logdir import check_log_dir
 from coax_model.airframe import load_airframe
+
+PROG = "coax-autopilot"
 
 
 def _gains(args: argparse.Namespace) -> int:
@@ -20,6 +24,8 @@ def _gains(args: argparse.Namespace) -> int:
     eig = closed_loop_eigenvalues(d, cfg.delay_samples)
     worst = eig[np.argmax(np.abs(eig))]
     print(f"airframe {af.name} ({af.source}); controller {cfg.rate_hz:g} Hz, design delay {cfg.delay_samples}")
+    w_hover, w_max = d.u0[2], af.rotor.w_max  # design() refused an airframe whose actuators cannot hold it
+    print(f"hover at {w_hover:.1f} rad/s of w_max {w_max:g}: thrust-to-weight {(w_max / w_hover) ** 2:.2f}")
     print(f"design state: 16 rigid-body + {d.n_plant - 16} rotor-speed + {d.n_int} integral"
           f" + {4 * d.delay_samples} delayed-command = {d.K.shape[1]}")
     verdict = "stable" if abs(worst) < 1 else "UNSTABLE"
@@ -32,11 +38,18 @@ def _gains(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    with claim_instance(args.instance, PROG):  # a second autopilot on the instance: one line, exit 2
+        return _fly(args)
+
+
+def _fly(args: argparse.Namespace) -> int:
     import signal
     import time
     from pathlib import Path
 
-    from autopilot.app.compose import MavlinkPilot, build_vehicle
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from autopilot.app.compose import MavlinkPilot, Vehicle
     from autopilot.app.hil_client import HilClient, Pilot, ScenarioPilot
     from autopilot.app.warmup import warm_up
     from autopilot.flight.stack import FlightStack
@@ -48,6 +61,8 @@ def _run(args: argparse.Namespace) -> int:
     from coax_model.frames import Home
     from coax_sim.scenarios import ScenarioDriver, build_script, ground_position
 
+    if args.log_dir:
+        check_log_dir(args.log_dir)
     af = load_airframe(args.airframe)
     sim = args.sim or f"tcp:127.0.0.1:{TCP_BASE_PORT + args.instance}"
     proto, _, hostport = sim.partition(":")
@@ -63,32 +78,39 @@ def _run(args: argparse.Namespace) -> int:
     endpoints: dict[int, UdpEndpoint] = {}
     tap = None
     pilot: Pilot
+
+    def warn(text: str) -> None:  # a log write failed (called once per log, from its flusher thread)
+        pilot.notify(mavlink.MAV_SEVERITY_WARNING, text)
     if args.scenario:
-        stack = FlightStack(af, ctl, estimator=args.estimator)
         script = build_script(args.scenario, ground_position(af), SCENARIO_FLAGS.build(args))
-        pilot = ScenarioPilot(stack, ScenarioDriver(stack, script))
+
+        def scenario() -> tuple[FlightStack, ScenarioDriver]:
+            stack = FlightStack(af, ctl, estimator=args.estimator)
+            return stack, ScenarioDriver(stack, script)
+        pilot = ScenarioPilot(scenario)
     else:  # a MAVLink vehicle on the GCS and API links, flown by whoever connects
         store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
-        vehicle, module = build_vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
-        stack = vehicle.stack
+        vehicle = Vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
+        module = vehicle.module
         if args.log_dir:  # the GCS link's traffic, both ways, as QGroundControl records it (wall-clock stamps)
             from autopilot.logger.tlog import TlogWriter
-            Path(args.log_dir).mkdir(parents=True, exist_ok=True)
-            tlog = TlogWriter(Path(args.log_dir) / "gcs.tlog")
+            tlog = TlogWriter(Path(args.log_dir) / "gcs.tlog", on_write_error=warn)
             tap = lambda link, data: tlog.write(data, time.time_ns() // 1000) if link == GCS else None  # noqa: E731
-        endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host, tap=tap)
-        pilot = MavlinkPilot(vehicle, module, endpoints)
+        try:
+            endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host, tap=tap)
+        except OSError as e:  # a port taken by another program (coax-autopilot holds its instance's claim)
+            raise InputError(f"cannot open the GCS and API links: {e.strerror or e}") from None
+        pilot = MavlinkPilot(vehicle, endpoints)
     log = None
     if args.log_dir:
         from autopilot.logger.flight_ulog import FlightUlog
-        Path(args.log_dir).mkdir(parents=True, exist_ok=True)
         values = param_values(ctl) if args.scenario else dict(store)
         info = {"scenario": args.scenario or "gcs", "estimator": args.estimator, "process": "coax-autopilot"}
-        ulog = FlightUlog(Path(args.log_dir) / "autopilot.ulg", values, info, airframe=af)
+        ulog = FlightUlog(Path(args.log_dir) / "autopilot.ulg", values, info, airframe=af, on_write_error=warn)
         if not args.scenario:
             store.subscribe(ulog.param)
         log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s), ulog=ulog)
-    client = HilClient(stack, pilot, host=host, port=int(port), instance=args.instance, log=log)
+    client = HilClient(pilot, host=host, port=int(port), instance=args.instance, log=log)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: client.stop())
     print(f"coax-autopilot: connecting to {sim} (estimator {args.estimator}"
@@ -106,16 +128,18 @@ def _run(args: argparse.Namespace) -> int:
         if tap is not None:
             tlog.close()
     if log is not None:
-        out = Path(args.log_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        log.save(out / "autopilot.npz")
         log.close()
-        print(f"coax-autopilot: wrote {out / 'autopilot.npz'} ({client.steps} steps)", flush=True)
+        rows = Path(args.log_dir) / "autopilot.npz"
+        try:
+            log.save(rows)
+            print(f"coax-autopilot: wrote {rows} ({client.steps} steps)", flush=True)
+        except OSError as e:  # e.g. the disk filled up in flight
+            print(f"coax-autopilot: cannot write {rows}: {e.strerror or e}", file=sys.stderr, flush=True)
     return 0 if ok or client.stopping else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__)
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
     g = sub.add_parser("gains", help="design the LQR for an airframe and print the gain and stability")
     g.add_argument("--airframe", metavar="F", help="airframe TOML (default: the paper's)")

@@ -4,9 +4,14 @@ the vehicle is put together from the airframe and the parameters.
 Per step at sim time t: the sensor samples go to the flight stack (and the MAVLink module,
 for GPS_RAW_INT and the battery estimate), the UDP links are read and their messages handled, the vehicle steps, the
 module runs its streams, and the queued messages are sent. Everything is in sim time.
+
+A restarted simulator (``hil_client``) asks for a new flight: ``Vehicle.new_flight`` builds the
+flight's parts afresh from the parameters and hands them to the same MAVLink module, whose
+links, parameters and stored missions stay.
 """
 from __future__ import annotations
 
+import queue
 from collections.abc import Mapping
 
 import numpy as np
@@ -41,78 +46,120 @@ def controller_config(params: Mapping[str, Value], base: ControllerConfig = Cont
     return configured(base, params)
 
 
-def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
-                  base: ControllerConfig = ControllerConfig(), home: Home = Home()) -> tuple[Commander, MavlinkModule]:
-    """The flight stack, the navigator (missions, modes), the commander that drives them (the
-    vehicle's entry point: commands, ``step``) and its MAVLink module. A change of an LQR weight
-    or switch redesigns the controller (one whose design fails is refused); the COAX_EKF_*
-    switches choose the EKF's aiding sensors; the BAT_* parameters describe the pack to the
-    battery estimate; a commander or navigator parameter gives it a new config."""
-    stack = FlightStack(airframe, controller_config(params, base), estimator=estimator, home=home)
-    events = Events()
-    navigator = Navigator(stack, configured(NavigatorConfig, params), home, events)
-    commander = Commander(stack, navigator, configured(CommanderConfig, params), events)
-    battery = BatteryEstimator(configured(BatteryConfig, params))
-    mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
-    module = MavlinkModule(commander, params, mav, battery=battery)
+class Vehicle:
+    """The MAVLink vehicle: the flight stack, the navigator (missions, modes) and the commander
+    that drives them (``commander``: the entry point for commands and ``step``), the battery
+    estimate, and the MAVLink module serving them (``module``). A change of an LQR weight or
+    switch redesigns the controller (one whose design fails is refused); the COAX_EKF_* switches
+    choose the EKF's aiding sensors; the BAT_* parameters describe the pack to the battery
+    estimate; a commander or navigator parameter gives it a new config. ``new_flight`` builds
+    the flight's parts afresh (a restarted simulator)."""
 
-    def check(name: str, candidate: Mapping[str, Value]) -> str | None:
+    def __init__(self, airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
+                 base: ControllerConfig = ControllerConfig(), home: Home = Home()):
+        self.airframe, self.params, self.estimator, self.base, self.home = airframe, params, estimator, base, home
+        self.commander, self.battery = self._flight()
+        mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
+        self.module = MavlinkModule(self.commander, params, mav, battery=self.battery)
+        params.add_validator(self._check)
+        params.subscribe(self._changed)
+
+    @property
+    def stack(self) -> FlightStack:
+        return self.commander.stack
+
+    def _flight(self) -> tuple[Commander, BatteryEstimator]:
+        """A flight's parts as the parameters set them: disarmed, the estimator not aligned."""
+        params = self.params
+        stack = FlightStack(self.airframe, controller_config(params, self.base), estimator=self.estimator,
+                            home=self.home)
+        if stack.estimator is not None:
+            stack.estimator.set_fusion(configured(AidingConfig, params))
+        events = Events()
+        navigator = Navigator(stack, configured(NavigatorConfig, params), self.home, events)
+        commander = Commander(stack, navigator, configured(CommanderConfig, params), events)
+        return commander, BatteryEstimator(configured(BatteryConfig, params))
+
+    def new_flight(self) -> Commander:
+        """A new flight: the flight stack (estimator, arming, controller), navigator, commander and
+        battery estimate built afresh from the parameters; the parameter store, the MAVLink module
+        (links, streams) and the stored missions stay, and the mission goes to the new commander."""
+        self.commander, self.battery = self._flight()
+        self.module.attach(self.commander, self.battery)
+        return self.commander
+
+    def _check(self, name: str, candidate: Mapping[str, Value]) -> str | None:
         if name in BATTERY_PARAMS:
             return configured(BatteryConfig, candidate).problem()
         if name not in CONTROLLER_PARAMS:
             return None
         try:
-            design(airframe, controller_config(candidate, base))
+            design(self.airframe, controller_config(candidate, self.base))
         except Exception as e:  # noqa: BLE001 - any failure of the design refuses the value
             return f"{name}: LQR design fails ({e.__class__.__name__})"
         return None
 
-    def fusion() -> None:
-        if stack.estimator is not None:
-            stack.estimator.set_fusion(configured(AidingConfig, params))
-
-    def changed(name: str, _value: Value) -> None:
+    def _changed(self, name: str, _value: Value) -> None:
         """A parameter set reaches the module that owns it (the one way a change is applied)."""
+        params, stack, commander = self.params, self.stack, self.commander
         if name in CONTROLLER_PARAMS:
-            stack.controller.redesign(airframe, controller_config(params, base))
+            stack.controller.redesign(self.airframe, controller_config(params, self.base))
         elif name in AIDING_PARAMS:
-            fusion()
+            if stack.estimator is not None:
+                stack.estimator.set_fusion(configured(AidingConfig, params))
         elif name in BATTERY_PARAMS:
-            battery.config = configured(BatteryConfig, params)
+            self.battery.config = configured(BatteryConfig, params)
         elif name in COMMANDER_PARAMS:
             commander.config = configured(commander.config, params)
         elif name in NAVIGATOR_PARAMS:
-            navigator.config = configured(navigator.config, params)
+            commander.navigator.config = configured(commander.navigator.config, params)
 
-    fusion()
 
-    params.add_validator(check)
-    params.subscribe(changed)
-    return commander, module
+def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
+                  base: ControllerConfig = ControllerConfig(), home: Home = Home()) -> tuple[Commander, MavlinkModule]:
+    """A ``Vehicle``'s commander and MAVLink module (for a caller that flies one flight)."""
+    vehicle = Vehicle(airframe, params, instance=instance, estimator=estimator, base=base, home=home)
+    return vehicle.commander, vehicle.module
 
 
 class MavlinkPilot:
     """The vehicle as the lockstep client's pilot, with its UDP links (``endpoints``: link id
     -> UdpEndpoint): per step the links are read and handled, the commander steps, the module
-    runs its streams and the queued messages go out. Runs until stopped (``done`` never)."""
+    runs its streams and the queued messages go out. Runs until stopped (``done`` never).
+    ``notify`` may be called from any thread (the log writers' flushers report a failed write
+    with it): its messages go out at the next step."""
 
     done = False
 
-    def __init__(self, commander: Commander, module: MavlinkModule, endpoints: dict[int, UdpEndpoint]):
-        self.commander, self.module, self.endpoints = commander, module, endpoints
+    def __init__(self, vehicle: Vehicle, endpoints: dict[int, UdpEndpoint]):
+        self.vehicle, self.endpoints = vehicle, endpoints
+        self._notes: queue.SimpleQueue[tuple[int, str]] = queue.SimpleQueue()
+
+    @property
+    def stack(self) -> FlightStack:
+        return self.vehicle.stack
 
     @property
     def mode(self) -> Mode:
-        return self.commander.mode
+        return self.vehicle.commander.mode
+
+    def new_flight(self) -> FlightStack:
+        return self.vehicle.new_flight().stack
+
+    def notify(self, severity: int, text: str) -> None:
+        self._notes.put((severity, text))
 
     def step(self, t: float, samples: list) -> np.ndarray:
-        module = self.module
+        module = self.vehicle.module
+        while not self._notes.empty():
+            severity, text = self._notes.get()
+            module.say(text, severity)
         for s in samples:
             module.observe(s)
         for link, ep in self.endpoints.items():
             for msg in ep.receive():
                 module.handle(link, msg, t)
-        cmd = self.commander.step(t)
+        cmd = self.vehicle.commander.step(t)
         module.update(t, cmd)
         for link, msg in module.drain():
             self.endpoints[link].send(msg)

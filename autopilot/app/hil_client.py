@@ -14,7 +14,14 @@ when the stack flies on its EKF, every sensor period when it flies on the true s
 
 Simulator gone (no data for ``sensor_timeout_s`` wall seconds, or the link closed): it says so
 ("sensor timeout at t = ..."), sends nothing more, keeps its log, and reconnects; the same
-flight continues when the simulator comes back.
+flight continues when the simulator comes back (its first step is the one it held, or a later
+one). A step earlier than the last one handled (a simulator restarted from t = 0, on a new
+connection or the same one) is a new flight: the pilot builds its flight afresh (disarmed,
+estimator and flight stack reset), so the first reply to the new simulator is the disarmed
+zeros; the console, the ULog and the GCS are told ("simulator restarted: new flight").
+
+A STATUSTEXT from the simulator (a crash, a physics fault) goes to the console, into the ULog
+as a logged message, and to the GCS as "SIM: <text>".
 """
 from __future__ import annotations
 
@@ -26,6 +33,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.modes import Mode
 from autopilot.flight.stack import FlightStack
@@ -36,7 +44,9 @@ from coax_model.frames import Home
 from coax_model.samples import ServoSample
 from coax_sim.scenarios import ScenarioDriver
 
+M = mavlink
 PROGRESS_S = 10.0  # sim seconds between progress lines
+RESTARTED = "simulator restarted: new flight"  # what the GCS and the ULog are told
 SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
 
 
@@ -44,8 +54,18 @@ class Pilot(Protocol):
     """What flies the stack each step: a scenario script (``ScenarioPilot``), or the MAVLink
     vehicle (``autopilot.app.compose.MavlinkPilot``)."""
 
+    @property
+    def stack(self) -> FlightStack:
+        """The flight stack it flies (the client feeds it the samples)."""
+
     def step(self, t: float, samples: list) -> np.ndarray:
         """The command for the period starting at t (s); ``samples`` were handled already."""
+
+    def new_flight(self) -> FlightStack:
+        """Start over (a restarted simulator): the flight built afresh, disarmed; its stack."""
+
+    def notify(self, severity: int, text: str) -> None:
+        """A message (MAV_SEVERITY_*) for the ground station, if there is one."""
 
     @property
     def done(self) -> bool:
@@ -57,12 +77,21 @@ class Pilot(Protocol):
 
 
 class ScenarioPilot:
-    """A scenario script (``ScenarioDriver``, or none: stay on the ground) flying the stack."""
+    """A scenario script (``ScenarioDriver``, or none: stay on the ground) flying a stack, both
+    from ``build`` (called again for a new flight: the scenario starts over)."""
 
     mode: Mode | None = None  # scenarios fly without PX4 modes
 
-    def __init__(self, stack: FlightStack, driver: ScenarioDriver | None):
-        self.stack, self.driver = stack, driver
+    def __init__(self, build: Callable[[], tuple[FlightStack, ScenarioDriver | None]]):
+        self.build = build
+        self.stack, self.driver = build()
+
+    def new_flight(self) -> FlightStack:
+        self.stack, self.driver = self.build()
+        return self.stack
+
+    def notify(self, severity: int, text: str) -> None:
+        """No ground station: the client's console and log have it."""
 
     def step(self, t: float, samples: list) -> np.ndarray:
         if self.driver is not None:
@@ -77,18 +106,17 @@ class ScenarioPilot:
 class HilClient:
     """Connects to the simulator, answers every HIL_SENSOR, reconnects when it goes away."""
 
-    def __init__(self, stack: FlightStack, pilot: Pilot, *, host: str, port: int,
-                 instance: int = 0, log: AutopilotLog | None = None, say: Callable[..., None] = print,
-                 home: Home = Home(), sensor_timeout_s: float = SENSOR_TIMEOUT_S):
-        self.stack, self.pilot = stack, pilot
-        self.host, self.port = host, port
+    def __init__(self, pilot: Pilot, *, host: str, port: int, instance: int = 0, log: AutopilotLog | None = None,
+                 say: Callable[..., None] = print, home: Home = Home(), sensor_timeout_s: float = SENSOR_TIMEOUT_S):
+        self.pilot = pilot
+        self.host, self.port, self.home = host, port, home
+        stack = pilot.stack
         self.mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID, fast=True)
         self.scaling = wire.ActuatorScaling.from_airframe(stack.airframe)
         self.log = log
         self.say = say
         self.sensor_timeout_s = sensor_timeout_s
-        d = stack.controller.design
-        self.truth = TruthStateSource(stack.airframe, d.A, d.B, home) if stack.estimator is None else None
+        self.truth = self._truth_source(stack)
         period_us = round(stack.controller.dt * 1e6)
         self._interval = wire.encode_set_message_interval(wire.MSG_HIL_STATE_QUATERNION,
                                                           -1 if self.truth is None else period_us)
@@ -99,6 +127,17 @@ class HilClient:
         self.last_cmd = np.zeros(4)
         self._next_progress = 0.0
         self._wall0: tuple[float, float] | None = None  # (sim s, wall s) at the first step
+
+    @property
+    def stack(self) -> FlightStack:
+        return self.pilot.stack
+
+    def _truth_source(self, stack: FlightStack) -> TruthStateSource | None:
+        """The true state over the link for a stack that flies on it (None: it has an EKF)."""
+        if stack.estimator is not None:
+            return None
+        d = stack.controller.design
+        return TruthStateSource(stack.airframe, d.A, d.B, self.home)
 
     def _progress(self, t: float) -> None:
         """A line every PROGRESS_S of sim time: sim time, real-time factor, position, phase."""
@@ -163,14 +202,16 @@ class HilClient:
 
     def _session(self, sock: socket.socket, until_done: bool) -> bool:
         assembler = wire.StepAssembler()
-        truth = self.truth
         while not self.stopping:
             data = sock.recv(65536)
             if not data:
                 raise ConnectionResetError("simulator closed the link")
             for msg in self.mav.parse_buffer(data) or []:
-                if truth is not None and msg.get_msgId() == wire.MSG_HIL_STATE_QUATERNION:
-                    truth.ground_truth = wire.decode_ground_truth(msg)
+                mid = msg.get_msgId()
+                if mid == wire.MSG_HIL_STATE_QUATERNION and self.truth is not None:
+                    self.truth.ground_truth = wire.decode_ground_truth(msg)
+                elif mid == wire.MSG_STATUSTEXT:
+                    self._simulator_says(msg.severity, msg.text)
                 samples = assembler.feed(msg)
                 if samples is None:
                     continue
@@ -179,33 +220,62 @@ class HilClient:
                     return True
         return False
 
+    def _simulator_says(self, severity: int, text: str) -> None:
+        """A STATUSTEXT from the simulator: to the console, the ULog and the GCS."""
+        t = max(self.last_usec, 0) / 1e6
+        self.say(f"autopilot: simulator says at t = {t:.3f} s: {text}", file=sys.stderr)
+        self._tell(t, severity, f"SIM: {text}")
+
+    def _tell(self, t: float, severity: int, text: str) -> None:
+        """A message for the ground station (through the pilot) and the ULog (at sim time t)."""
+        severity = min(max(severity, 0), M.MAV_SEVERITY_DEBUG)  # the syslog levels 0..7, as the ULog's
+        self.pilot.notify(severity, text)
+        if self.log is not None and self.log.ulog is not None:
+            self.log.ulog.text(t, severity, text)
+
+    def _new_flight(self, t_usec: int) -> None:
+        """The simulator's time went back (it restarted): build the flight afresh, disarmed."""
+        before, t = self.last_usec / 1e6, t_usec / 1e6
+        truth = self.truth
+        stack = self.pilot.new_flight()
+        self.truth = self._truth_source(stack)
+        if self.truth is not None and truth is not None:
+            self.truth.ground_truth = truth.ground_truth  # the new simulator's, sent before this step
+        self.last_usec, self.last_cmd = -1, np.zeros(4)
+        self._next_progress, self._wall0 = 0.0, None
+        self.say(f"autopilot: simulator restarted (time went back from t = {before:.3f} s to {t:.3f} s): "
+                 "new flight: disarmed, estimator and flight stack reset", file=sys.stderr)
+        self._tell(t, M.MAV_SEVERITY_WARNING, RESTARTED)
+
     def _step(self, sock: socket.socket, t_usec: int, samples: list) -> None:
         t = t_usec / 1e6
-        if t_usec <= self.last_usec:  # a step repeated after a reconnection: answer, don't re-handle
+        if t_usec == self.last_usec:  # the held step again after a reconnection: answer, don't re-handle
             sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, self.last_cmd, self.scaling,
                                                       self.stack.arming.armed))
             return
+        if t_usec < self.last_usec:
+            self._new_flight(t_usec)
         self.last_usec = t_usec
-        truth = self.truth
+        truth, stack = self.truth, self.stack
         if truth is None:
             for s in samples:
-                self.stack.handle(s)
+                stack.handle(s)
         else:
             for s in samples:
                 if isinstance(s, ServoSample):
                     truth.handle(s)
             if truth.ready:
-                self.stack.set_truth(*truth.state())
+                stack.set_truth(*truth.state())
         if self.log is not None:
             for s in samples:
                 self.log.add_sample(s)
         cmd = self.last_cmd = self.pilot.step(t, samples)
-        armed = self.stack.arming.armed
+        armed = stack.arming.armed
         if truth is not None:
             truth.torques = cmd[:2].copy()
         sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
         if self.log is not None:
-            self.log.record(t, self.stack, cmd, self.pilot.mode)
+            self.log.record(t, stack, cmd, self.pilot.mode)
         self.steps += 1
         if t >= self._next_progress:
             self._progress(t)

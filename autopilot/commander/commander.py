@@ -6,6 +6,12 @@ Commands behave as PX4 answers them (docs/px4-reference.md#command-answers) and 
 as STATUSTEXT. A mode that is done hands over (``NavigatorMode.handover``) and the commander
 switches; a failsafe is checked every step while armed and acts by a switch and a warning. No
 sockets, no clocks: times are sim seconds, passed in.
+
+Preflight and mode checks as PX4's (docs/px4-reference.md#health-and-failsafes): arming needs
+the estimator ready and healthy and a valid global position (``PositionCheck``); every mode but
+Land flies on the position estimate and needs it (POSITION_MODES). In flight, the stack's
+guarded fallback, an unhealthy estimator or a lost position (in a POSITION_MODES mode) switch to
+Land, with a critical STATUSTEXT.
 """
 from __future__ import annotations
 
@@ -19,6 +25,7 @@ from autopilot.commander.arming import Phase
 from autopilot.commander.config import CommanderConfig
 from autopilot.commander.events import Event, Events
 from autopilot.commander.modes import Mode
+from autopilot.commander.position_check import PositionCheck
 from autopilot.flight.stack import FlightStack
 from autopilot.navigator.loiter import Reposition
 from autopilot.navigator.mission_item import MissionItemInt
@@ -30,6 +37,9 @@ M = mavlink
 Result = tuple[int, str]  # (MAV_RESULT, reason)
 OFFBOARD_FRESH_S = 0.5  # the switch to Offboard needs a setpoint at most this old
 ORBIT_MIN_RADIUS_M = 0.1
+# the modes that fly on the position estimate (Land descends where the estimate is: the failsafe)
+POSITION_MODES = frozenset({Mode.POSITION, Mode.TAKEOFF, Mode.HOLD, Mode.MISSION, Mode.RETURN, Mode.OFFBOARD})
+NO_POSITION = "no valid global position"
 
 
 class Commander:
@@ -43,6 +53,7 @@ class Commander:
         self.mode = Mode.HOLD
         self._was_armed = False
         self._on_ground_since: float | None = None  # Land / Return armed on the ground: since when (s)
+        self._position = PositionCheck()
 
     @property
     def config(self) -> CommanderConfig:
@@ -57,6 +68,12 @@ class Commander:
     @property
     def armed(self) -> bool:
         return self.stack.arming.armed
+
+    @property
+    def armable(self) -> bool:
+        """Disarmed and the preflight check passes (SYS_STATUS PREARM_CHECK): estimator ready and
+        healthy, the global position valid (as of the last step)."""
+        return not self.armed and self.stack.estimator_problem() is None and self._position.valid
 
     @property
     def landed_state(self) -> int:
@@ -74,16 +91,18 @@ class Commander:
 
     # --- commands ---------------------------------------------------------------------------
     def arm(self, t: float, force: bool = False) -> Result:
-        """ARM_DISARM p1 = 1: needs the estimator ready and, unless forced, the vehicle on the
-        ground. The mode starts; one that cannot fly now (Land, Return, Mission without items,
-        Offboard without setpoints) gives way to Hold (a forced arm in the air holds there)."""
+        """ARM_DISARM p1 = 1: needs the preflight check (estimator ready and healthy, a valid
+        global position; forced too, as PX4) and, unless forced, the vehicle on the ground. The
+        mode starts; one that cannot fly now (Land, Return, Mission without items, Offboard
+        without setpoints) gives way to Hold (a forced arm in the air holds there)."""
         if self.armed:
             return M.MAV_RESULT_ACCEPTED, ""
+        problem = self.stack.estimator_problem() or (None if self._position_valid(t) else NO_POSITION)
+        if problem is not None:
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"Arming denied: {problem}"
         ok, why = self.stack.arm(t, force)
         if not ok:
-            est = self.stack.estimator
-            code = M.MAV_RESULT_TEMPORARILY_REJECTED if est is not None and not est.ready else M.MAV_RESULT_DENIED
-            return code, f"Arming denied: {why}"
+            return M.MAV_RESULT_DENIED, f"Arming denied: {why}"
         self.navigator.home = self.navigator.geodetic(self.stack.q[:3])
         self._sync()
         mode = self.mode
@@ -107,6 +126,8 @@ class Commander:
         (QGroundControl's order)."""
         if self.stack.arming.touched_down:
             return M.MAV_RESULT_TEMPORARILY_REJECTED, "Takeoff denied: landing"
+        if not self._position_valid(t):
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"Takeoff denied: {NO_POSITION}"
         self.navigator.takeoff.alt_amsl_m = alt_amsl_m
         self._switch(t, Mode.TAKEOFF)
         return M.MAV_RESULT_ACCEPTED, ""
@@ -118,6 +139,8 @@ class Commander:
 
     def rtl(self, t: float) -> Result:
         """NAV_RETURN_TO_LAUNCH: climb to RTL_RETURN_ALT above home if lower, fly home, land."""
+        if not self._position_valid(t):
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"Return denied: {NO_POSITION}"
         self._switch(t, Mode.RETURN)
         return M.MAV_RESULT_ACCEPTED, ""
 
@@ -138,6 +161,8 @@ class Commander:
             return M.MAV_RESULT_DENIED, "Mission start denied: no mission"
         if not 0 <= first_seq < len(self.navigator.items):
             return M.MAV_RESULT_DENIED, f"Mission start denied: no item {first_seq}"
+        if not self._position_valid(t):
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"Mission start denied: {NO_POSITION}"
         self.navigator.start_mission(first_seq)
         self._switch(t, Mode.MISSION)
         return (M.MAV_RESULT_ACCEPTED, "") if self.armed else self.arm(t)
@@ -145,6 +170,8 @@ class Commander:
     def reposition(self, t: float, lat_deg: float, lon_deg: float, alt_amsl_m: float,
                    yaw_rad: float = math.nan, speed_mps: float = math.nan) -> Result:
         """DO_REPOSITION (goto): Hold, flying to the point (``Reposition``)."""
+        if self.armed and not self._position_valid(t):  # before take_over: a failsafe landing goes on
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"Reposition denied: {NO_POSITION}"
         if not self.armed or not self.stack.take_over():
             return M.MAV_RESULT_TEMPORARILY_REJECTED, "Reposition denied: not flying"
         self.navigator.loiter.reposition = Reposition(lat_deg, lon_deg, alt_amsl_m, yaw_rad, speed_mps)
@@ -154,6 +181,8 @@ class Commander:
     def orbit(self, t: float, radius_m: float, speed_mps: float, lat_deg: float, lon_deg: float,
               alt_amsl_m: float) -> Result:
         """DO_ORBIT (``Orbit``), |radius| at least ORBIT_MIN_RADIUS_M; Position mode."""
+        if self.armed and not self._position_valid(t):  # before take_over: a failsafe landing goes on
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"Orbit denied: {NO_POSITION}"
         if not self.armed or not self.stack.take_over():
             return M.MAV_RESULT_TEMPORARILY_REJECTED, "Orbit denied: not flying"
         if not math.isfinite(radius_m) or abs(radius_m) < ORBIT_MIN_RADIUS_M:
@@ -183,12 +212,14 @@ class Commander:
         self._follow(nav.t)
 
     def step(self, t: float) -> np.ndarray:
-        """The command [tau_p, tau_r, w1, w2] for the period starting at t: failsafes, the
-        on-ground disarm of a Land, the navigator's step (and its handover), the flight stack."""
+        """The command [tau_p, tau_r, w1, w2] for the period starting at t: the position check,
+        failsafes, the on-ground disarm of a Land, the navigator's step (and its handover), the
+        flight stack."""
+        self._position_valid(t)
         failsafe = self._failsafe(t)
         if failsafe is not None:
-            mode, why = failsafe
-            self._events.say(why, M.MAV_SEVERITY_WARNING)
+            mode, why, severity = failsafe
+            self._events.say(why, severity)
             self._switch(t, mode)
         since = self._on_ground_since
         if since is not None and 0.0 <= self.config.disarm_after_land_s <= t - since:
@@ -198,19 +229,43 @@ class Commander:
         phase = self.stack.phase
         u = self.stack.step(t)
         if phase is not Phase.DISARMED and not self.armed:
-            self._events.say("Disarmed: no takeoff" if phase is Phase.ARMED else "Landed: disarmed",
-                             M.MAV_SEVERITY_INFO)
+            if self.stack.fallback is not None:
+                self._events.say(f"Failsafe: {self.stack.fallback}: disarmed", M.MAV_SEVERITY_CRITICAL)
+            else:
+                self._events.say("Disarmed: no takeoff" if phase is Phase.ARMED else "Landed: disarmed",
+                                 M.MAV_SEVERITY_INFO)
         self._sync()
         return u
 
     # --- decisions --------------------------------------------------------------------------
-    def _failsafe(self, t: float) -> tuple[Mode, str] | None:
-        """The failsafe that acts at t, if any: (the mode to switch to, the warning)."""
+    def _failsafe(self, t: float) -> tuple[Mode, str, int] | None:
+        """The failsafe that acts at t, if any: (the mode to switch to, the warning, its
+        MAV_SEVERITY). Without a trustworthy estimate or position the vehicle lands (PX4: an auto
+        mode without position falls back to Land or Descend); the stack's guarded fallback is
+        then flying already (Land tells the ground station so)."""
         if not self.armed:
             return None
+        critical = M.MAV_SEVERITY_CRITICAL
+        if self.mode is not Mode.LAND:
+            if self.stack.fallback is not None:
+                return Mode.LAND, f"Failsafe: {self.stack.fallback}: descending", critical
+            if (fault := self.stack.estimator_fault) is not None:
+                return Mode.LAND, f"Failsafe: EKF {fault}: landing", critical
+        if self.mode in POSITION_MODES and not self._position.valid:
+            return Mode.LAND, f"Failsafe: {NO_POSITION}: landing", critical
         if self.mode is Mode.OFFBOARD and self.navigator.offboard.setpoint_age(t) > self.config.offboard_loss_s:
-            return Mode.HOLD, "Offboard setpoints lost: switching to Hold"
+            return Mode.HOLD, "Offboard setpoints lost: switching to Hold", M.MAV_SEVERITY_WARNING
         return None
+
+    @property
+    def position_valid(self) -> bool:
+        """The global position check's verdict at the last step (no new check)."""
+        return self._position.valid
+
+    def _position_valid(self, t: float) -> bool:
+        """The global position check at t (``PositionCheck`` on the stack's position quality and
+        COM_POS_FS_EPH)."""
+        return self._position.update(t, *self.stack.position_quality(), self.config.pos_fs_eph_m)
 
     def _switch(self, t: float, mode: Mode) -> None:
         """Make ``mode`` the vehicle's mode and, armed, (re)start it in the navigator. Land or
@@ -245,8 +300,10 @@ class Commander:
             self._on_ground_since = None
 
     def _unavailable(self, mode: Mode, t: float) -> Result | None:
-        """Why ``mode`` cannot start at t (None: it can): Mission needs a mission, Offboard a
-        setpoint at most OFFBOARD_FRESH_S old."""
+        """Why ``mode`` cannot start at t (None: it can): a POSITION_MODES mode needs a valid
+        global position, Mission a mission, Offboard a setpoint at most OFFBOARD_FRESH_S old."""
+        if mode in POSITION_MODES and not self._position_valid(t):
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"{mode.label} denied: {NO_POSITION}"
         if mode is Mode.MISSION and not self.navigator.items:
             return M.MAV_RESULT_DENIED, "Mission denied: no mission"
         if mode is Mode.OFFBOARD and self.navigator.offboard.setpoint_age(t) > OFFBOARD_FRESH_S:

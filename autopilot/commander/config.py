@@ -31,9 +31,16 @@ class CommanderConfig:
     rc_in_mode: int = param("COM_RC_IN_MODE", 4, 0, 4, "", "manual control input (4: none, no RC)",
                             group=COMMANDER, inert=True)
     land_speed: float = param("MPC_LAND_SPEED", 0.4, 0.05, 1.0, "m/s", "descent speed of a landing", group=MPC)
+    pos_fs_eph_m: float = param("COM_POS_FS_EPH", 5.0, -1.0, 400.0, "m",
+                                "horizontal position accuracy a valid global position needs (-1: any); "
+                                "lost again beyond 2.5 times it", group=COMMANDER)
     # land detector: within landed_height_m of the resting height and slower than landed_speed
     landed_height_m: float = 0.03
     landed_speed: float = 0.05
+    # outside a landing it must also see low thrust (mean rotor speed command at most this
+    # fraction of hover's, PX4's LNDMC_LOW_T_THR) for landed_trigger_s (PX4's LNDMC_TRIG_TIME)
+    landed_thrust_frac: float = 0.3
+    landed_trigger_s: float = 1.0
     # disarmed (rotors stopped) the vehicle can only be on the ground unless dropped: the check
     # then only has to catch that, and must not trip on the EKF's few-cm height noise
     disarmed_height_m: float = 0.3

@@ -4,8 +4,17 @@ controller, stepped at the controller rate.
 No sockets, no clocks: the in-process runner and the MAVLink adapter both feed it (sensor
 samples with ``handle``, or the true state with ``set_truth``) and call ``step`` with the
 simulation time. States are in the paper's frames (q, qd as in ``coax_model.derive``).
+
+No non-finite number leaves the stack: an estimate that goes non-finite is no longer used (it
+stays frozen at its last finite value until the vehicle disarms; then the EKF is reset and
+aligns again), and a non-finite command is replaced by the guarded fallback (``fallback``
+says why, for the commander's failsafe): motors off on the ground, else servo torques zero and
+both rotors at FALLBACK_THRUST_FRAC of hover thrust, a slow blind descent that disarms on the
+ground or once the fall from the last good height must be over.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -28,6 +37,10 @@ IDLE_SPEED_FRAC = 0.3  # armed on the ground before takeoff: rotors idle at this
 TRANSFER_MIN_M = 1e-6  # a path starting farther than this from the plan's rest gets a transfer leg
 TRANSFER_SPEED, TRANSFER_ACCEL = 0.5, 0.5  # m/s, m/s^2
 HOLD_GAINS = (1.0, 0.05)  # armed on the ground: servos hold centre, tau = -kp angle - kd rate (N m/rad, N m s/rad)
+FALLBACK_THRUST_FRAC = 0.95  # the guarded fallback in the air: this fraction of hover thrust
+# the blind descent disarms after the fall from the last good height plus FALLBACK_MARGIN_M at
+# the fallback's acceleration, plus FALLBACK_SETTLE_S
+FALLBACK_MARGIN_M, FALLBACK_SETTLE_S = 0.5, 1.0
 
 
 class FlightStack:
@@ -44,11 +57,17 @@ class FlightStack:
         self.arming = ArmStateMachine()  # CommanderConfig's defaults until configure_commander
         self.land_detector = LandDetector(airframe.rest_height)
         self.plan = ReferencePlan(dt=self.controller.dt)
-        self._w_hover = hover_input(airframe)[2]
+        u_hover = hover_input(airframe)
+        self._w_hover = u_hover[2]
+        self._u_fallback = np.array([0.0, 0.0, *(math.sqrt(FALLBACK_THRUST_FRAC) * u_hover[2:])])
         self.q = np.zeros(8)
         self.qd = np.zeros(8)
+        self._good = (self.q, self.qd)  # the last finite estimate
         self.t = 0.0
         self.reference: FlatOutput | None = None  # the reference of the last step
+        self.fallback: str | None = None  # why the guarded fallback flies (this flight; None: it does not)
+        self._fallback_until = math.inf  # sim time the blind descent disarms at, s
+        self._estimate_lost = False  # the estimate went non-finite while armed: frozen until disarmed
 
     @property
     def phase(self) -> Phase:
@@ -76,18 +95,47 @@ class FlightStack:
         """The land detector on the current estimate."""
         return self.land_detector.landed(self.q[2], float(np.linalg.norm(self.qd[:3])), self.arming.armed)
 
+    @property
+    def estimator_fault(self) -> str | None:
+        """Why the estimate cannot be trusted (``EkfStateSource.fault``); None for the true state."""
+        return None if self.estimator is None else self.estimator.fault
+
+    def estimator_problem(self) -> str | None:
+        """Why the estimator fails the preflight check (None: it passes): not ready (aligning,
+        a fused sensor unhealthy) or unhealthy (``estimator_fault``)."""
+        if self.estimator is None:
+            return None
+        if not self.estimator.ready:
+            return "EKF aligning or a sensor unhealthy"  # fits STATUSTEXT after "Arming denied: "
+        fault = self.estimator.fault
+        return None if fault is None else f"EKF {fault}"
+
+    def position_quality(self) -> tuple[bool, float]:
+        """(valid, eph m) of the horizontal position estimate, as PX4's commander checks it: the
+        true state is exact; the EKF's is valid when aligned, healthy and aided
+        (``EkfStateSource.horizontal_aiding``), with its eph; a lost estimate never is."""
+        if self._estimate_lost:
+            return False, math.inf
+        est = self.estimator
+        if est is None:
+            return True, 0.0
+        return est.ekf.aligned and est.fault is None and est.horizontal_aiding, est.ekf.eph
+
     def arm(self, t: float, force: bool = False) -> tuple[bool, str]:
-        """Arm if the estimator is ready and (unless forced) the vehicle is on the ground. A
-        forced arm in the air flies at once, holding the estimated position."""
+        """Arm if the estimator passes the preflight check and (unless forced) the vehicle is on
+        the ground. A forced arm in the air flies at once, holding the estimated position."""
+        self._recover()
         if self.estimator is not None:
-            if not self.estimator.ready:
-                return False, "estimator not ready (aligning or a sensor unhealthy)"
-            self.q, self.qd = self.estimator.state()
+            problem = self.estimator_problem()
+            if problem is not None:
+                return False, problem
+            self.q, self.qd = self._good = self.estimator.state()
         if self.arming.armed:
             return True, "already armed"
         on_ground = self.on_ground
         ok, why = self.arming.arm(t, on_ground or force)
         if ok:
+            self.fallback = None
             self.controller.reset()
             self.plan.hold(t, self.q[:3].copy(), float(self.q[5]))
             if not on_ground:
@@ -133,12 +181,14 @@ class FlightStack:
     def step(self, t: float) -> np.ndarray:
         """Command for the sample period starting at t, from the current state estimate."""
         self.t = t
-        if self.estimator is not None and self.estimator.ekf.aligned:
-            self.q, self.qd = self.estimator.state()
+        self._read_estimate()
         q, qd = self.q, self.qd
         if not self.arming.armed:
             self.reference = None
-            return self._commanded(np.zeros(4))
+            self._recover()
+            return self._commanded(t, np.zeros(4))
+        if self.fallback is not None:
+            return self._commanded(t, self._fallback_command(t))
         ref = self.reference = self.plan.reference(t)
         if self.arming.phase is Phase.ARMED:  # idle on the ground: no fight with the ground contact
             kp, kd = HOLD_GAINS
@@ -146,17 +196,72 @@ class FlightStack:
             u = np.array([-kp * q[6] - kd * qd[6], -kp * q[7] - kd * qd[7], w_idle, w_idle])
             self.controller.reset(np.full(2, w_idle))
             self.arming.update(t, self.on_ground)  # the preflight auto-disarm
-            return self._commanded(np.clip(u, self.controller.u_min, self.controller.u_max))
+            return self._commanded(t, np.clip(u, self.controller.u_min, self.controller.u_max))
         integrate = (self.arming.phase is Phase.FLYING
                      and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)
         u = self.controller.update(q, qd, ref, integrate)
-        self.arming.update(t, self.on_ground)
+        low_thrust = float(u[2] + u[3]) <= 2.0 * self.arming.config.landed_thrust_frac * self._w_hover
+        self.arming.update(t, self.on_ground, low_thrust)
         if self.arming.touched_down or not self.arming.armed:
             u[:] = 0.0  # spool down on the ground until the auto-disarm
-        return self._commanded(u)
+        return self._commanded(t, u)
 
-    def _commanded(self, u: np.ndarray) -> np.ndarray:
-        """Tell the hinge observer which servo torques act until the next step."""
+    def _read_estimate(self) -> None:
+        """This step's estimate into (q, qd), unless it is lost. A non-finite one (or an EKF
+        whose state or covariance is not finite) is not used: the last finite one stays; armed,
+        the estimate is lost for the rest of the flight and the guarded fallback flies;
+        disarmed, a broken EKF is reset at once."""
+        if self._estimate_lost:
+            self.q, self.qd = self._good
+            return
+        est = self.estimator
+        broken = est is not None and est.ekf.aligned and not est.ekf.finite()
+        if est is not None and est.ekf.aligned and not broken:
+            self.q, self.qd = est.state()
+        if not broken and math.isfinite(self.q.sum() + self.qd.sum()):  # a NaN or inf spoils the sum
+            self._good = (self.q, self.qd)
+            return
+        self.q, self.qd = self._good
+        if self.arming.armed:
+            self._estimate_lost = True
+            self._fall_back(self.t, "estimate not finite")
+        elif broken and est is not None:
+            est.reset()
+
+    def _fall_back(self, t: float, why: str) -> None:
+        """Start the guarded fallback (once per flight): the blind descent's time limit from the
+        last good height."""
+        if self.fallback is not None:
+            return
+        self.fallback = why
+        self.controller.reset()
+        height = max(float(self._good[0][2]) - self.airframe.rest_height, 0.0) + FALLBACK_MARGIN_M
+        accel = self.airframe.environment.g * (1.0 - FALLBACK_THRUST_FRAC)
+        self._fallback_until = t + math.sqrt(2.0 * height / accel) + FALLBACK_SETTLE_S
+
+    def _fallback_command(self, t: float) -> np.ndarray:
+        """The guarded fallback's command at t: motors off and disarmed on the ground (armed
+        before a takeoff, touched down, the land detector on a live estimate, or the blind
+        descent's time up), else the slow descent."""
+        a = self.arming
+        grounded = a.phase is Phase.ARMED or a.touched_down or (not self._estimate_lost and self.on_ground)
+        if grounded or t >= self._fallback_until:
+            a.disarm()
+            return np.zeros(4)
+        return self._u_fallback.copy()
+
+    def _recover(self) -> None:
+        """Disarmed: a lost estimate is given up for a new filter, which aligns on the ground."""
+        if self._estimate_lost and self.estimator is not None:
+            self.estimator.reset()
+        self._estimate_lost = False
+
+    def _commanded(self, t: float, u: np.ndarray) -> np.ndarray:
+        """The command, with a non-finite one replaced by the guarded fallback's; tells the hinge
+        observer which servo torques act until the next step."""
+        if not math.isfinite(u.sum()):
+            self._fall_back(t, "command not finite")
+            u = self._fallback_command(t)
         if self.estimator is not None:
             self.estimator.torques = u[:2].copy()
         return u

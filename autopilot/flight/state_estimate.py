@@ -29,16 +29,21 @@ if TYPE_CHECKING:  # the link's decoded message type; the flight core does not i
 
 HINGE_ACCEL_STD = 30.0  # rad/s^2: white angular acceleration the hinge observer allows
 PARAM_GROUP = "Coax Estimator"
+EKF2 = "EKF2"  # QGroundControl's group of PX4's estimator parameters
 
 
 @dataclass(frozen=True)
 class AidingConfig:
-    """Which aiding sensors the EKF fuses (``EkfStateSource.set_fusion``)."""
+    """Which aiding sensors the EKF fuses, and how long it dead-reckons without position aiding
+    (``EkfStateSource.set_fusion``)."""
     gps: bool = param("COAX_EKF_GPS", True, 0, 1, "", "EKF fuses the GPS (1) or ignores it (0)", group=PARAM_GROUP)
     baro: bool = param("COAX_EKF_BARO", True, 0, 1, "", "EKF fuses the barometer (1) or ignores it (0)",
                        group=PARAM_GROUP)
     mag: bool = param("COAX_EKF_MAG", True, 0, 1, "", "EKF fuses the magnetometer (1) or ignores it (0); it takes "
                       "its initial heading from it, so keep it on until aligned", group=PARAM_GROUP)
+    no_aid_timeout_us: int = param("EKF2_NOAID_TOUT", 5_000_000, 500_000, 10_000_000, "us",
+                                   "maximum inertial dead-reckoning time: the horizontal position needs a GPS "
+                                   "sample fused at most this long ago", group=EKF2)
 
 
 def ekf_config(airframe: Airframe, base: EkfConfig = EkfConfig()) -> EkfConfig:
@@ -120,12 +125,19 @@ class EkfStateSource:
         self.hinges = HingeObserver.for_airframe(airframe, A, B)
         self.torques = np.zeros(2)  # servo torques acting now (set by the flight stack), N m
         self.fuse: dict[type, bool] = {}
-        self.set_fusion(AidingConfig())
+        self.aiding = AidingConfig()
+        self.set_fusion(self.aiding)
 
     def set_fusion(self, aiding: AidingConfig) -> None:
-        """Which aiding sensors the EKF fuses; a switched-off one is ignored and leaves the
-        preflight check."""
+        """Which aiding sensors the EKF fuses (a switched-off one is ignored and leaves the
+        preflight check) and the dead-reckoning limit of ``horizontal_aiding``."""
+        self.aiding = aiding
         self.fuse = {GpsSample: aiding.gps, BaroSample: aiding.baro, MagSample: aiding.mag}
+
+    def reset(self) -> None:
+        """A new filter, aligning again from the next samples (the vehicle must rest); the hinge
+        observer and the fusion switches stay."""
+        self.ekf = Ekf(self.ekf.config, self.ekf.home)
 
     def handle(self, sample) -> None:
         if isinstance(sample, ServoSample):
@@ -141,6 +153,17 @@ class EkfStateSource:
         h = self.ekf.health
         fused = ((self.fuse[GpsSample], h.gps), (self.fuse[BaroSample], h.baro), (self.fuse[MagSample], h.mag))
         return all(status.health is SensorHealth.OK for on, status in fused if on)
+
+    @property
+    def fault(self) -> str | None:
+        """Why the estimate cannot be trusted (``Ekf.fault``), None while it is healthy."""
+        return self.ekf.fault()
+
+    @property
+    def horizontal_aiding(self) -> bool:
+        """A GPS sample was fused at most EKF2_NOAID_TOUT ago (PX4: beyond it the EKF has
+        dead-reckoned too long and its horizontal position is no longer valid)."""
+        return self.ekf.since_fused("gps") <= self.aiding.no_aid_timeout_us * 1e-6
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, qd) in the paper's frames (new arrays)."""

@@ -58,6 +58,7 @@ from autopilot.commander.modes import Mode
 from autopilot.flight.estimator.kernels import ACCEL_BIAS, BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT, VEL
 from autopilot.flight.estimator.status import Estimate
 from autopilot.logger.ulog import LogLevel, UlogWriter
+from coax_cli.logfile import WriteErrorHandler
 from coax_model import frames
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
@@ -134,18 +135,21 @@ class FlightUlog:
     """Records one flight into a ULog file (schema: the module docstring). Per-step methods
     take paper-frame arrays (truth, controller state, reference) and the MAVLink-frame samples
     and estimates; they convert through ``coax_model.frames``. ``airframe``: the limits, GPS
-    delay and name written into INFO; ``tracking``: the metrics window (s)."""
+    delay and name written into INFO; ``tracking``: the metrics window (s); ``on_write_error``:
+    told once when a write fails (the log stops; coax_cli/logfile.py)."""
 
     def __init__(self, path: str | os.PathLike, params: dict[str, int | float],
                  info: dict[str, str | int], *, airframe: Airframe, home: Home = Home(),
-                 tracking: tuple[float, float] = (0.0, 0.0), start_time_us: int = 0):
+                 tracking: tuple[float, float] = (0.0, 0.0), start_time_us: int = 0,
+                 on_write_error: WriteErrorHandler | None = None):
         ours = {"coax_airframe": airframe.name, "coax_tau_max": repr(airframe.servo.tau_max),
                 "coax_w_max": repr(airframe.rotor.w_max),
                 "coax_gps_delay_s": repr(airframe.sensors.gps.delay_s),
                 "coax_home": f"{home.lat_deg!r} {home.lon_deg!r} {home.alt_m!r}",
                 "coax_tracking": f"{float(tracking[0])!r} {float(tracking[1])!r}"}
         self._log = UlogWriter(path, start_time_us, {"sys_name": "coax-sitl", "ver_hw": "SITL",
-                                                     **info, **ours}, params)
+                                                     **info, **ours}, params,
+                               on_write_error=on_write_error)
         self._home, self._gps_delay = home, airframe.sensors.gps.delay_s
         w = {name: self._log.add_topic(name, fields).write for name, fields in TOPICS.items()}
         self._w = w

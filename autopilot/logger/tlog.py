@@ -3,13 +3,14 @@
 Each record is a big-endian uint64 timestamp in µs followed by the raw MAVLink packet as it
 went on the wire (pymavlink's `mavutil.mavlink_connection(path)` reads it back, with the
 time in `msg._timestamp`, seconds). QGC stamps UNIX time; pymavlink only needs the stamps to
-be consistent. Flushing: by wall clock, at least every `flush_interval_s` seconds.
+be consistent. Flushing: by wall clock, at least every `flush_interval_s` seconds; a failed
+write stops the log (warned once, `on_write_error`; coax_cli/logfile.py).
 """
 from __future__ import annotations
 
 import struct
 
-from autopilot.logger.sink import LogFile
+from coax_cli.logfile import LogFile
 
 _STAMP = struct.Struct(">Q")
 

@@ -6,8 +6,10 @@ File layout: header (magic, version 1, start timestamp), then the definitions se
 whose first field is `uint64_t timestamp` (µs). The definitions end at the first
 ADD_LOGGED_MSG, so every topic is added before the first `write`, `log` or `set_param`.
 
-Records go out whole through `FlushingFile` (background thread, wall clock, at least every
-`flush_interval_s`), so the file on disk always parses with pyulog, up to a truncated tail.
+Records go out whole through `coax_cli.logfile.FlushingFile` (background thread, wall clock, at
+least every `flush_interval_s`), so the file on disk always parses with pyulog, up to a truncated
+tail; the definitions are written at once when the data section begins. A failed write stops
+the log (warned once, `on_write_error`), keeping what was written readable (coax_cli/logfile.py).
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from autopilot.logger.sink import LogFile
+from coax_cli.logfile import LogFile, WriteErrorHandler
 
 _MAGIC = b"ULog\x01\x12\x35"
 _VERSION = 1
@@ -139,16 +141,18 @@ class UlogWriter(LogFile):
     ver_os_release), e.g. sys_name, ver_hw, ver_sw, sys_uuid. `params`: initial parameters
     (int -> int32_t, float -> float). `start_time_us`: the header's timestamp (µs, same clock
     as the samples). Flushing: by wall clock, at least every `flush_interval_s` seconds.
+    `on_write_error`: told once, with the warning's text, when a write fails (the log stops).
     """
 
     def __init__(self, path: str | os.PathLike, start_time_us: int = 0,
                  info: dict[str, str | int] | None = None,
-                 params: dict[str, int | float] | None = None, flush_interval_s: float = 1.0):
+                 params: dict[str, int | float] | None = None, flush_interval_s: float = 1.0,
+                 on_write_error: WriteErrorHandler | None = None):
         head = [_MAGIC + bytes([_VERSION]) + struct.pack("<Q", start_time_us), _flag_bits()]
         head += [_info(k, v) for k, v in (info or {}).items()]
         self._param_types = {k: _param_type(v) for k, v in (params or {}).items()}
         head += [_parameter(k, self._param_types[k], v) for k, v in (params or {}).items()]
-        super().__init__(path, flush_interval_s)
+        super().__init__(path, flush_interval_s, on_write_error)
         self._sink.append(b"".join(head))
         self._topics: list[Topic] = []
         self._formats: dict[str, str] = {}  # topic name -> its FORMAT field list
@@ -203,11 +207,13 @@ class UlogWriter(LogFile):
             self._seal()
 
     def _seal(self) -> None:
-        """End the definitions: subscribe every topic (ADD_LOGGED_MSG) and open the fast path."""
+        """End the definitions: subscribe every topic (ADD_LOGGED_MSG), write the definitions at
+        once (no later overflow of the queue can lose them) and open the fast path."""
         self._sealed = True
         self._sink.append(b"".join(
             _message("A", struct.pack("<BH", t.multi_id, t.msg_id) + t.name.encode())
             for t in self._topics))
+        self._sink.flush()
         for topic in self._topics:
             topic._append = self._sink.append
 

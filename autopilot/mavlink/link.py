@@ -21,11 +21,12 @@ from autopilot.commander.modes import MAIN_AUTO, MAIN_OFFBOARD, Mode
 from autopilot.flight.battery import BatteryEstimate, BatteryEstimator
 from autopilot.mavlink import telemetry
 from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, command_params, set_mode, vehicle_command
-from autopilot.mavlink.messages import MSG_ID_PROTOCOL_VERSION, statustext
+from autopilot.mavlink.messages import MSG_ID_PROTOCOL_VERSION
 from autopilot.mavlink.mission_transfer import MissionProtocol, MissionStore, Outgoing
 from autopilot.mavlink.params import ParamProtocol, ParamStore
 from autopilot.mavlink.streams import API_RATES_HZ, GCS_RATES_HZ, Streams
 from autopilot.navigator.mission_item import MISSION, MissionItemInt
+from coax_link.wire import encode_statustext, fitted
 from coax_model import frames
 from coax_model.samples import BatterySample, GpsSample
 
@@ -60,7 +61,7 @@ class MavlinkModule:
         self.param_protocol = ParamProtocol(params, mav)
         self.missions = MissionStore()
         self.mission_protocol = MissionProtocol(self.missions, mav, on_change=self._mission_changed,
-                                                on_set_current=self.navigator.set_current)
+                                                on_set_current=self._set_current, check=self._check_upload)
         available = set(telemetry.BUILDERS)
         self.streams = {link: Streams(LINK_RATES[link], available) for link in links}
         self.links = tuple(links)
@@ -73,6 +74,17 @@ class MavlinkModule:
         self.cmd = np.zeros(4)
         self.gps: GpsSample | None = None
         self.t = 0.0
+
+    def attach(self, commander: Commander, battery: BatteryEstimator) -> None:
+        """Serve a new flight's commander and battery estimate (``autopilot.app.compose``): the
+        links, their streams (restarted at the new flight's clock), the parameters and the stored
+        missions stay; the stored mission goes to the new commander, and its state (disarmed) to
+        every link at the next ``update``."""
+        self.commander, self.navigator, self.battery = commander, commander.navigator, battery
+        self.cmd, self.gps, self._state_key = np.zeros(4), None, ()
+        for streams in self.streams.values():
+            streams.restart()
+        commander.set_mission(self.missions.items(MISSION))
 
     # --- input ------------------------------------------------------------------------------
     def observe(self, sample: object) -> None:
@@ -111,7 +123,7 @@ class MavlinkModule:
                 result, why = set_mode(self.commander, t, msg.base_mode, (msg.custom_mode >> 16) & 0xFF,
                                        (msg.custom_mode >> 24) & 0xFF)
                 if result != ACCEPTED:
-                    self._say(why)
+                    self.say(why)
         elif name == "SET_POSITION_TARGET_LOCAL_NED":
             if self._for_us(msg):
                 self._setpoint(msg, t)
@@ -129,7 +141,7 @@ class MavlinkModule:
             result, why = vehicle_command(self.commander, t, cmd, p)
         self._reply(link, [self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())])
         if why and result != ACCEPTED:
-            self._say(why)
+            self.say(why)
         self._reply(link, after)
 
     def _module_command(self, link: int, cmd: int, p: list[float], t: float
@@ -141,7 +153,8 @@ class MavlinkModule:
             return (ACCEPTED, "", []) if ok else (FAILED, f"no stream for message {p[0]:g}", [])
         if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
             msg_id = int(p[0]) if math.isfinite(p[0]) else -1
-            return ACCEPTED, "", [self.mav.message_interval_encode(msg_id, self.streams[link].interval_us(msg_id))]
+            return ACCEPTED, "", [fitted(M.MAVLink_message_interval_message, msg_id,
+                                         self.streams[link].interval_us(msg_id))]
         implied = {M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
                    M.MAV_CMD_REQUEST_PROTOCOL_VERSION: MSG_ID_PROTOCOL_VERSION,
                    M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd)
@@ -174,6 +187,12 @@ class MavlinkModule:
         if mission_type == MISSION:
             self.commander.set_mission(list(items))
 
+    def _set_current(self, seq: int) -> bool:
+        return self.navigator.set_current(seq)
+
+    def _check_upload(self, mission_type: int, items: tuple[MissionItemInt, ...]) -> tuple[int, str] | None:
+        return self.navigator.check_upload(mission_type, items)
+
     # --- output -----------------------------------------------------------------------------
     def _reply(self, link: int, msgs: Iterable[mavlink.MAVLink_message]) -> None:
         self.outbox.extend((link, m) for m in msgs)
@@ -187,8 +206,9 @@ class MavlinkModule:
     def _broadcast(self, msg: mavlink.MAVLink_message) -> None:
         self.outbox.extend((link, msg) for link in self.links)
 
-    def _say(self, text: str, severity: int = SEVERITY_WARNING) -> None:
-        self._broadcast(statustext(self.mav, severity, text))
+    def say(self, text: str, severity: int = SEVERITY_WARNING) -> None:
+        """A STATUSTEXT (MAV_SEVERITY_*) to every link."""
+        self._broadcast(encode_statustext(severity, text))
 
     def drain(self) -> list[tuple[int, mavlink.MAVLink_message]]:
         out, self.outbox = self.outbox, []
@@ -200,7 +220,7 @@ class MavlinkModule:
         changed = False
         for kind, value in self.commander.events():
             if kind == "statustext":
-                self._say(value[1], value[0])
+                self.say(value[1], value[0])
             elif kind == "reached":
                 self._broadcast(self.mav.mission_item_reached_encode(value))
             elif kind in ("current", "mode", "armed"):
@@ -253,6 +273,8 @@ class MavlinkModule:
                 accuracy = (float(math.sqrt(e.cov_diag[0] + e.cov_diag[1])), float(math.sqrt(e.cov_diag[2])))
             elif not est.ekf.aligned:
                 flags = 0
+        if not v.position_valid:  # the commander's position check: no valid global position, no absolute one
+            flags &= ~(M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_PRED_POS_HORIZ_ABS)
         mode: Mode = v.mode
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if v.armed else 0)
         if mode.value[0] in (MAIN_AUTO, MAIN_OFFBOARD):
@@ -264,7 +286,7 @@ class MavlinkModule:
             t=t, pos_ned=pos, vel_ned=vel, quat=quat, euler=euler, omega_frd=omega, lat_deg=lat, lon_deg=lon,
             alt_amsl_m=alt, home=nav.home, origin=nav.origin, armed=v.armed, base_mode=base,
             custom_mode=mode.custom_mode, landed_state=v.landed_state, sensors_healthy=healthy,
-            armable=not v.armed and (est is None or est.ready), gps=self.gps, actuators=np.asarray(self.cmd, float),
+            armable=v.armable, gps=self.gps, actuators=np.asarray(self.cmd, float),
             actuator_limits=limits, **_battery_fields(self.battery.estimate),
             mission_seq=nav.mission_seq, mission_total=len(self.missions.items(MISSION)),
             mission_state=nav.mission_state, mission_mode=1 if mode is Mode.MISSION else 0,

@@ -79,8 +79,3 @@ register(mavlink)
 def protocol_version() -> MAVLink_protocol_version_message:
     """What PX4 answers: version 200, min 100, max 200 (we speak MAVLink 2 of the common set)."""
     return MAVLink_protocol_version_message(200, 100, 200, bytes(8), bytes(8))
-
-
-def statustext(mav: mavlink.MAVLink, severity: int, text: str) -> mavlink.MAVLink_statustext_message:
-    """A STATUSTEXT (severity MAV_SEVERITY_*), cut to the field's 50 characters."""
-    return mav.statustext_encode(severity, text[:50].encode())

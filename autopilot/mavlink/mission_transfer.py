@@ -7,8 +7,9 @@ simulation seconds, passed in.
 - :class:`MissionProtocol`: ``handle(msg, t, sender)`` and ``poll(t)`` return the messages to send,
   each with the (sysid, compid) of the peer it is for.
 
-An upload is atomic: the store keeps the old list, intact, until the last item is in and the
-whole list is valid (also when the upload fails, times out or another GCS interferes). Downloads
+An upload is atomic: the store keeps the old list, intact, until the last item is in, the
+whole list is valid and the vehicle finds it feasible (``check``; also when the upload fails,
+times out or another GCS interferes). Downloads
 keep no state (MAVProxy's ``wp list`` ends without an ACK), so they never lock the store.
 The pymavlink common dialect (2.4.50) has no ``opaque_id`` field in MISSION_COUNT/MISSION_ACK:
 the id is kept in the store (for MISSION_CURRENT) but cannot go on the wire.
@@ -24,6 +25,7 @@ from dataclasses import dataclass, replace
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.navigator.mission_item import FENCE, MISSION, RALLY, MissionItemInt
+from coax_link import wire
 
 # --- MAV_MISSION_RESULT ------------------------------------------------------------------------
 ACCEPTED = mavlink.MAV_MISSION_ACCEPTED  # 0
@@ -64,10 +66,13 @@ RETRY_S = 0.5  # re-request the expected item after this long without it
 TIMEOUT_S = 5.0  # abort an upload after this long without an item from the GCS
 COMP_ID_MISSIONPLANNER = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190: PX4 also takes it as a target
 LAT_MAX_E7, LON_MAX_E7 = 900_000_000, 1_800_000_000  # degE7
-INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
+INT32_MAX = wire.INT_RANGES["int32_t"][1]
 
 Sender = tuple[int, int]  # (sysid, compid) of a peer
 Outgoing = tuple[mavlink.MAVLink_message, Sender]
+# the vehicle's feasibility check of a complete, valid upload (mission_type, items): None to
+# accept it, else (MAV_MISSION_RESULT, the reason sent as STATUSTEXT)
+Check = Callable[[int, tuple[MissionItemInt, ...]], tuple[int, str] | None]
 
 
 # --- validation ----------------------------------------------------------------------------------
@@ -218,13 +223,6 @@ class MissionStore:
 
 
 # --- item <-> message ----------------------------------------------------------------------------
-def _to_int32(v: float, scale: float) -> int:
-    """v * scale rounded and saturated to int32; NaN -> INT32_MAX (an invalid latitude)."""
-    if not math.isfinite(v):
-        return INT32_MIN if v < 0 else INT32_MAX
-    return min(max(round(v * scale), INT32_MIN), INT32_MAX)
-
-
 def _xy_scale(frame: int) -> float:
     """MISSION_ITEM float x/y per MISSION_ITEM_INT unit: deg per degE7, 1 in the MISSION frame."""
     return 1.0 if frame == FRAME_MISSION else 1e7
@@ -235,7 +233,7 @@ def item_from_message(msg: mavlink.MAVLink_message) -> MissionItemInt:
     x, y = msg.x, msg.y
     if msg.get_type() == "MISSION_ITEM":
         scale = _xy_scale(msg.frame)
-        x, y = _to_int32(x, scale), _to_int32(y, scale)
+        x, y = (wire.saturate(v * scale, "int32_t", unknown=INT32_MAX) for v in (x, y))  # NaN: an invalid latitude
     return MissionItemInt(msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z,
                        msg.current, msg.autocontinue, msg.mission_type)
 
@@ -257,16 +255,18 @@ class MissionProtocol:
     vehicle's srcSystem/srcComponent (only used to build messages). ``on_change(mission_type,
     items)`` runs after a list is replaced (upload accepted, count 0, clear); ``on_set_current(seq)``
     on a MISSION_SET_CURRENT in range while no upload runs (the vehicle answers with MISSION_CURRENT
-    itself). While one GCS uploads, every transfer message of any other gets MISSION_ACK ERROR."""
+    itself); ``check`` may refuse a complete upload (``Check``). While one GCS uploads, every
+    transfer message of any other gets MISSION_ACK ERROR."""
 
     def __init__(self, store: MissionStore, mav: mavlink.MAVLink, max_items: int = 500,
                  on_change: Callable[[int, tuple[MissionItemInt, ...]], None] | None = None,
-                 on_set_current: Callable[[int], bool] | None = None):
+                 on_set_current: Callable[[int], bool] | None = None, check: Check | None = None):
         self.store = store
         self._mav = mav
         self.max_items = max_items
         self._on_change = on_change
         self._on_set_current = on_set_current
+        self._check = check
         self._upload: _Upload | None = None
         self._handlers = {
             "MISSION_COUNT": self._count, "MISSION_ITEM_INT": self._item, "MISSION_ITEM": self._item,
@@ -319,7 +319,7 @@ class MissionProtocol:
         return self._mav.mission_ack_encode(dest[0], dest[1], result, mission_type), dest
 
     def _text(self, dest: Sender, text: str) -> Outgoing:
-        return self._mav.statustext_encode(mavlink.MAV_SEVERITY_WARNING, text.encode()[:50]), dest
+        return wire.encode_statustext(mavlink.MAV_SEVERITY_WARNING, text), dest
 
     def _request_next(self, up: _Upload, t: float) -> list[Outgoing]:
         self._upload = replace(up, t_sent=t)
@@ -365,6 +365,10 @@ class MissionProtocol:
         result = validate_items(up.items)
         if result != ACCEPTED:
             return [self._ack_msg(sender, result, up.mission_type)]
+        refusal = self._check(up.mission_type, up.items) if self._check is not None else None
+        if refusal is not None:
+            result, why = refusal
+            return [self._ack_msg(sender, result, up.mission_type), self._text(sender, why)]
         return self._replace(up.mission_type, up.items, sender)
 
     def _ack(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:

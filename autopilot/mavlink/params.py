@@ -32,6 +32,7 @@ from autopilot.flight.state_estimate import AidingConfig
 from autopilot.mavlink.config import MavlinkConfig, QgcSetupConfig
 from autopilot.navigator.config import NavigatorConfig
 from autopilot.parameters import INT32, REAL32, STRUCT, ParamDef, Value, collect
+from coax_link import wire
 
 HASH_CHECK = "_HASH_CHECK"
 BURST = 20  # PARAM_VALUE per poll during a dump (PX4 on UDP)
@@ -247,8 +248,7 @@ class ParamProtocol:
         reason = self.store.set(name, decode_value(kind, msg.param_value))
         if reason is None:
             return [self._value(name)]
-        text = reason.encode("ascii", errors="replace")[:50]
-        return [self._value(name), self.mav.statustext_encode(mavlink.MAV_SEVERITY_WARNING, text)]
+        return [self._value(name), wire.encode_statustext(mavlink.MAV_SEVERITY_WARNING, reason)]
 
     def _value(self, name: str) -> mavlink.MAVLink_param_value_message:
         kind = self.store.definition(name).kind

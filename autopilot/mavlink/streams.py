@@ -35,6 +35,12 @@ class Streams:
         self.available = available  # message ids that can be streamed (have a builder)
         self._default = {i: 1.0 / hz for i, hz in defaults_hz.items()}
         self.interval = dict(self._default)
+        self._next: dict[int, float] = {}
+        self._next_any = 0.0
+        self.restart()
+
+    def restart(self) -> None:
+        """Every stream due at once, on a clock that starts again (a new flight's sim time)."""
         self._next = {i: 0.0 for i in self.interval}
         self._next_any = 0.0
 

@@ -22,7 +22,7 @@ from autopilot.mavlink.messages import (
     protocol_version,
     sw_version,
 )
-from coax_link.wire import INT16_MAX, UINT16_MAX, battery_fields, known
+from coax_link.wire import INT16_MAX, UINT8_MAX, UINT16_MAX, battery_fields, fitted, known
 from coax_model import frames
 from coax_model.kinematics import euler_rate_matrix, rotation_zyx
 from coax_model.samples import BatterySample, GpsSample
@@ -38,6 +38,7 @@ CONTROL_BITS = (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_
                 | S.MAV_SYS_STATUS_AHRS | S.MAV_SYS_STATUS_SENSOR_BATTERY)
 PREARM_CHECK = S.MAV_SYS_STATUS_PREARM_CHECK  # 2^28: MAVSDK's is_armable
 EXTENSION_USED = S.MAV_SYS_STATUS_EXTENSION_USED  # 2^31, as PX4 sets it
+MAVLINK_VERSION = 3  # HEARTBEAT.mavlink_version, as pymavlink's heartbeat_encode sets it
 
 
 @dataclass(frozen=True)
@@ -92,57 +93,50 @@ def paper_to_ned(q: np.ndarray, qd: np.ndarray
             frames.euler_zyx_from_R(R_ned_frd), frames.flu_to_frd(omega_flu))
 
 
-def _i(x: float, lo: int = -(2**31), hi: int = 2**31 - 1) -> int:
-    """A MAVLink integer field from a float: rounded, clamped, 0 if not finite (a diverged
-    estimate must never stop the telemetry)."""
-    return int(min(max(round(x), lo), hi)) if math.isfinite(x) else 0
-
-
-def _u16(x: float) -> int:
-    return _i(x, 0, UINT16_MAX)
-
-
-def _degE7(x: float) -> int:
-    return _i(x * 1e7)
+def _cdeg(angle_rad: float) -> float:
+    """A heading or course as MAVLink's centidegrees in [0, 36000); NaN if not finite."""
+    return round(math.degrees(angle_rad) % 360.0 * 100) % 36000 if math.isfinite(angle_rad) else math.nan
 
 
 def heartbeat(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     status = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
-    return mav.heartbeat_encode(MAV_TYPE_COAXIAL, MAV_AUTOPILOT_PX4, s.base_mode, s.custom_mode, status)
+    return fitted(S.MAVLink_heartbeat_message, MAV_TYPE_COAXIAL, MAV_AUTOPILOT_PX4, s.base_mode, s.custom_mode,
+                  status, MAVLINK_VERSION)
 
 
 def attitude(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    w = s.omega_frd
-    return mav.attitude_encode(s.ms, *s.euler, w[0], w[1], w[2])
+    return fitted(S.MAVLink_attitude_message, s.ms, *s.euler, *s.omega_frd)
 
 
 def attitude_quaternion(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    w = s.omega_frd
-    return mav.attitude_quaternion_encode(s.ms, *s.quat, w[0], w[1], w[2], (0.0, 0.0, 0.0, 0.0))
+    return fitted(S.MAVLink_attitude_quaternion_message, s.ms, *s.quat, *s.omega_frd, (0.0, 0.0, 0.0, 0.0))
 
 
 def local_position_ned(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    return mav.local_position_ned_encode(s.ms, *s.pos_ned, *s.vel_ned)
+    return fitted(S.MAVLink_local_position_ned_message, s.ms, *s.pos_ned, *s.vel_ned)
 
 
 def global_position_int(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
+    """Position degE7 / mm, velocity cm/s NED (int16), heading cdeg (UINT16_MAX: unknown)."""
     v = s.vel_ned
-    hdg = _i(math.degrees(s.euler[2]) % 360.0 * 100) % 36000
-    return mav.global_position_int_encode(s.ms, _degE7(s.lat_deg), _degE7(s.lon_deg), _i(s.alt_amsl_m * 1000),
-                                          _i(-s.pos_ned[2] * 1000), *(_i(c * 100) for c in v), hdg)
+    return fitted(S.MAVLink_global_position_int_message, s.ms, s.lat_deg * 1e7, s.lon_deg * 1e7,
+                  s.alt_amsl_m * 1000, -s.pos_ned[2] * 1000, v[0] * 100, v[1] * 100, v[2] * 100,
+                  _cdeg(s.euler[2]), unknown={"hdg": UINT16_MAX})
+
+
+_GPS_UNKNOWN = {"eph": UINT16_MAX, "epv": UINT16_MAX, "vel": UINT16_MAX, "cog": UINT16_MAX,
+                "satellites_visible": UINT8_MAX}
 
 
 def gps_raw_int(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    g = s.gps
+    g, cls, nan = s.gps, S.MAVLink_gps_raw_int_message, math.nan
     if g is None:
-        u = UINT16_MAX
-        return mav.gps_raw_int_encode(s.us, mavlink.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, u, u, u, u, 0)
+        return fitted(cls, s.us, mavlink.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, nan, nan, nan, nan, 0, unknown=_GPS_UNKNOWN)
     vh = math.hypot(g.vel_ned[0], g.vel_ned[1])
-    cog = _i(math.degrees(math.atan2(g.vel_ned[1], g.vel_ned[0])) % 360.0 * 100) % 36000
-    return mav.gps_raw_int_encode(_i(g.t * 1e6), g.fix_type, _degE7(g.lat_deg), _degE7(g.lon_deg),
-                                  _i(g.alt_m * 1000), _u16(g.eph_m * 100),
-                                  _u16(g.epv_m * 100), _u16(vh * 100), cog, g.satellites,
-                                  _i(g.alt_m * 1000), _i(g.eph_m * 1000), _i(g.epv_m * 1000))
+    cog = _cdeg(math.atan2(g.vel_ned[1], g.vel_ned[0]))
+    return fitted(cls, g.t * 1e6, g.fix_type, g.lat_deg * 1e7, g.lon_deg * 1e7, g.alt_m * 1000, g.eph_m * 100,
+                  g.epv_m * 100, vh * 100, cog, g.satellites, g.alt_m * 1000, g.eph_m * 1000, g.epv_m * 1000,
+                  unknown=_GPS_UNKNOWN)
 
 
 def sys_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
@@ -152,71 +146,69 @@ def sys_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     health = EXTENSION_USED | CONTROL_BITS | (PREARM_CHECK if s.armable else 0)
     for name, ok in s.sensors_healthy.items():
         health |= SENSOR_BITS[name] if ok else 0
-    return mav.sys_status_encode(present, present, health, 0, known(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX),
-                                 known(s.battery_a, 100, INT16_MAX), known(s.battery_remaining, 100, 100),
-                                 0, 0, 0, 0, 0, 0)
+    return fitted(S.MAVLink_sys_status_message, present, present, health, 0,
+                  known(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX), known(s.battery_a, 100, INT16_MAX),
+                  known(s.battery_remaining, 100, 100), 0, 0, 0, 0, 0, 0)
 
 
 def extended_sys_state(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    return mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, s.landed_state)
+    return fitted(S.MAVLink_extended_sys_state_message, mavlink.MAV_VTOL_STATE_UNDEFINED, s.landed_state)
 
 
 def home_position(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     h = s.home
     x, y, z = frames.geodetic_to_ned(h.lat_deg, h.lon_deg, h.alt_m, s.origin)
-    return mav.home_position_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), _i(h.alt_m * 1000),
-                                    float(x), float(y), float(z), (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0, s.us)
+    return fitted(S.MAVLink_home_position_message, h.lat_deg * 1e7, h.lon_deg * 1e7, h.alt_m * 1000,
+                  x, y, z, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0, s.us)
 
 
 def gps_global_origin(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     h = s.origin
-    return mav.gps_global_origin_encode(_degE7(h.lat_deg), _degE7(h.lon_deg), _i(h.alt_m * 1000), s.us)
+    return fitted(S.MAVLink_gps_global_origin_message, h.lat_deg * 1e7, h.lon_deg * 1e7, h.alt_m * 1000, s.us)
 
 
 def vfr_hud(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    v = s.vel_ned
-    throttle = _u16(100 * np.mean(s.actuators[2:]) / s.actuator_limits[2])
-    return mav.vfr_hud_encode(0.0, float(math.hypot(v[0], v[1])), _i(math.degrees(s.euler[2])) % 360,
-                              throttle, s.alt_amsl_m, float(-v[2]))
+    v, yaw = s.vel_ned, s.euler[2]
+    heading = round(math.degrees(yaw)) % 360 if math.isfinite(yaw) else 0  # deg, no "unknown" defined
+    throttle = 100 * np.mean(s.actuators[2:]) / s.actuator_limits[2]
+    return fitted(S.MAVLink_vfr_hud_message, 0.0, math.hypot(v[0], v[1]), heading, throttle, s.alt_amsl_m, -v[2])
 
 
 def altitude(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    rel = float(-s.pos_ned[2])
-    return mav.altitude_encode(s.us, s.alt_amsl_m, s.alt_amsl_m, rel, rel, float("nan"), rel)
+    rel = -s.pos_ned[2]
+    return fitted(S.MAVLink_altitude_message, s.us, s.alt_amsl_m, s.alt_amsl_m, rel, rel, math.nan, rel)
 
 
 def battery_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """The estimate, encoded as the simulator link encodes the pack (``coax_link.wire.battery_fields``)."""
     est = BatterySample(s.t, s.battery_v, s.battery_a, s.battery_used_mah, s.battery_remaining)
-    return mav.battery_status_encode(*battery_fields(est))
+    return fitted(S.MAVLink_battery_status_message, *battery_fields(est))
 
 
 def servo_output_raw(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """Actuators as PWM: 1500 +- 500 us over the symmetric servo-torque range, 1000-2000 over the rotor range."""
     a, lim = s.actuators, s.actuator_limits
-    pwm = [_u16(1500 + 500 * a[0] / lim[0]), _u16(1500 + 500 * a[1] / lim[1]),
-           _u16(1000 + 1000 * a[2] / lim[2]), _u16(1000 + 1000 * a[3] / lim[3])]
-    return mav.servo_output_raw_encode(s.us & 0xFFFFFFFF, 0, *pwm, 0, 0, 0, 0)
+    return fitted(S.MAVLink_servo_output_raw_message, s.us & 0xFFFFFFFF, 0, 1500 + 500 * a[0] / lim[0],
+                  1500 + 500 * a[1] / lim[1], 1000 + 1000 * a[2] / lim[2], 1000 + 1000 * a[3] / lim[3], 0, 0, 0, 0)
 
 
 def actuator_output_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """The actuators in SI: [tau_p N m, tau_r N m, w1 rad/s, w2 rad/s]."""
-    return mav.actuator_output_status_encode(s.us, 4, [float(x) for x in s.actuators] + [0.0] * 28)
+    return fitted(S.MAVLink_actuator_output_status_message, s.us, 4, [*s.actuators, *[0.0] * 28])
 
 
 def estimator_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    return mav.estimator_status_encode(s.us, s.est_flags, *s.est_ratios, 0.0, 0.0, *s.est_accuracy)
+    return fitted(S.MAVLink_estimator_status_message, s.us, s.est_flags, *s.est_ratios, 0.0, 0.0, *s.est_accuracy)
 
 
 def mission_current(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
     total = s.mission_total if s.mission_total else UINT16_MAX
-    return mav.mission_current_encode(s.mission_seq, total, s.mission_state, s.mission_mode)
+    return fitted(S.MAVLink_mission_current_message, s.mission_seq, total, s.mission_state, s.mission_mode)
 
 
 def autopilot_version(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    sysid = mav.srcSystem
-    return mav.autopilot_version_encode(CAPABILITIES, sw_version(*FLIGHT_SW_VERSION), 0, 0, 0, bytes(8), bytes(8),
-                                        bytes(8), 0, 0, 0x434F4158_0000 + sysid)
+    return fitted(S.MAVLink_autopilot_version_message, CAPABILITIES, sw_version(*FLIGHT_SW_VERSION), 0, 0, 0,
+                  bytes(8), bytes(8), bytes(8), 0, 0, 0x434F4158_0000 + mav.srcSystem)
 
 
 def _protocol_version(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:

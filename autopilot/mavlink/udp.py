@@ -4,6 +4,9 @@ Each endpoint is bound to (host, local_port) and sends to the remote address, wh
 whoever spoke last on it (so QGroundControl on 14550, MAVSDK ``udpin://0.0.0.0:14540`` and a
 pymavlink ``udpout:`` client are all answered from the socket they spoke to). Reads are
 non-blocking and whole-datagram; malformed bytes are dropped by pymavlink's robust parser.
+
+The ports are bound exclusively (no SO_REUSEADDR, with which a second vehicle would share them
+and the two would answer as one): a port in use is an OSError naming the address.
 """
 from __future__ import annotations
 
@@ -24,8 +27,11 @@ class UdpEndpoint:
         self.mav = wire.new_mavlink(sysid, compid)
         self.mav.robust_parsing = True
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.sock.bind(bind)
+        try:
+            self.sock.bind(bind)
+        except OSError as e:
+            self.sock.close()
+            raise OSError(e.errno, f"udp {bind[0]}:{bind[1]}: {e.strerror}") from None
         self.sock.setblocking(False)
         self.remote = remote
         self.tap = tap  # sees every datagram sent and received (the .tlog recorder)
@@ -78,8 +84,16 @@ def _fresh_parser(old: mavlink.MAVLink) -> mavlink.MAVLink:
 
 def open_links(instance: int, sysid: int, compid: int, host: str = "127.0.0.1",
                tap: Callable[[int, bytes], None] | None = None) -> dict[int, UdpEndpoint]:
-    """PX4 SITL's GCS link (18570+i -> 14550) and API link (14580+i -> 14540+i) on host."""
+    """PX4 SITL's GCS link (18570+i -> 14550) and API link (14580+i -> 14540+i) on host; an
+    OSError naming the address if a port is taken (none is left open then)."""
     ends = {GCS: ((host, GCS_LOCAL_BASE_PORT + instance), ("127.0.0.1", GCS_BASE_PORT)),
             API: ((host, API_LOCAL_BASE_PORT + instance), ("127.0.0.1", API_BASE_PORT + instance))}
-    return {link: UdpEndpoint(sysid, compid, bind, remote, None if tap is None else partial(tap, link))
-            for link, (bind, remote) in ends.items()}
+    out: dict[int, UdpEndpoint] = {}
+    try:
+        for link, (bind, remote) in ends.items():
+            out[link] = UdpEndpoint(sysid, compid, bind, remote, None if tap is None else partial(tap, link))
+    except OSError:
+        for ep in out.values():
+            ep.close()
+        raise
+    return out

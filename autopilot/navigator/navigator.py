@@ -18,6 +18,7 @@ from autopilot.commander.events import Events
 from autopilot.commander.modes import Mode
 from autopilot.flight.stack import FlightStack
 from autopilot.navigator.config import NavigatorConfig
+from autopilot.navigator.feasibility import below_home
 from autopilot.navigator.land import LandMode
 from autopilot.navigator.loiter import LoiterMode
 from autopilot.navigator.mission import MissionMode
@@ -99,6 +100,11 @@ class Navigator:
         self.mission_state = M.MISSION_STATE_NOT_STARTED if self.items else M.MISSION_STATE_NO_MISSION
         if self.items and self.active is self.mission:
             self.activate(Mode.MISSION, self.t)
+
+    def check_upload(self, mission_type: int, items: Sequence[MissionItemInt]) -> tuple[int, str] | None:
+        """The feasibility check of a complete mission upload (``mission_transfer.Check``): a
+        waypoint below home is refused; fence and rally lists are not checked."""
+        return below_home(items, self.home) if mission_type == M.MAV_MISSION_TYPE_MISSION else None
 
     def start_mission(self, first_seq: int) -> None:
         """MISSION_START: the mission from item first_seq (in range), not started yet."""

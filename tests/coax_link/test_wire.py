@@ -226,8 +226,10 @@ def test_actuator_clipping_and_nan():
     ok = wire.mavlink.MAVLink_hil_actuator_controls_message(4000, [0.5, 1.0, -1.0, 0.0] + [math.nan] * 12, 129, 1)
     assert wire.decode_actuator_controls(ok, SCALING).clipped == 0
     bad = wire.mavlink.MAVLink_hil_actuator_controls_message(4000, [0.5, 0.5, math.nan, 0.0] + [0.0] * 12, 129, 1)
-    with pytest.raises(wire.WireError, match=r"controls\[2\] is NaN"):
-        wire.decode_actuator_controls(bad, SCALING)
+    d = wire.decode_actuator_controls(bad, SCALING)  # a NaN stays NaN: the plant refuses it (a fault)
+    assert d.clipped == 0 and math.isnan(d.cmd[0]) and d.cmd[1:].tolist() == [0.0, 0.5 * AF.rotor.w_max,
+                                                                             0.5 * AF.rotor.w_max]
+    assert math.isnan(wire.quantize_command([math.nan, 0, 0, 0], SCALING)[0])
 
 
 def _truth(rng):
@@ -288,3 +290,36 @@ def test_huge_commands_become_inf_and_clip():
     assert [m.controls[i] for i in (0, 2, 3)] == [math.inf, math.inf, -math.inf]  # w1, tau_p, tau_r
     d = wire.decode_actuator_controls(over_the_wire([m])[0], SCALING)
     assert d.clipped == 3 and d.cmd[:3].tolist() == [AF.servo.tau_max, -AF.servo.tau_max, AF.rotor.w_max]
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, 1e300, -1e300])
+def test_every_step_message_packs_at_any_state(bad):
+    """A diverged or frozen state never stops the simulator's encoders: integer fields saturate
+    to their wire type (NaN: 0, or the field's unknown), float fields become +-inf or NaN; the
+    fast path (step_frames) and pymavlink's give the same bytes."""
+    v3 = np.full(3, bad)
+    t = 0.2
+    samples = [ImuSample(t, v3, v3), ServoSample(t, np.full(2, bad)), BaroSample(t, bad, bad, bad),
+               MagSample(t, v3), GpsSample(t, bad, bad, bad, v3, 3, bad, bad, 10),
+               BatterySample(t, bad, bad, bad, bad)]
+    truth = TruthSample(t, v3, v3, v3, np.full((3, 3), bad), v3, np.full(2, bad))
+    msgs = [wire.encode_ground_truth(truth), *wire.encode_step(samples)]
+    tx = wire.new_mavlink(1, 200)
+    packed = b"".join(wire.pack(tx, m) for m in msgs)
+    tx.seq = 0
+    assert wire.step_frames(tx, samples, truth) == packed
+    parsed = wire.new_mavlink(0, 0).parse_buffer(packed)
+    assert [m.get_type() for m in parsed] == ["HIL_STATE_QUATERNION", "HIL_GPS", "DEBUG_VECT", "BATTERY_STATUS",
+                                              "HIL_SENSOR"]
+    gt, gps = parsed[0], parsed[1]
+    if bad != bad:
+        assert (gt.lat, gt.vx, gt.xacc, gps.lat, gps.vn, gps.vel, gps.cog, gps.eph) == (0, 0, 0, 0, 0, 0, 65535, 65535)
+    else:
+        assert abs(gt.vx) >= 32767 and abs(gps.lat) >= 2**31 - 1 and abs(gps.vn) >= 32767
+
+
+def test_statustext_is_one_chunk_of_50_characters():
+    text = "physics stopped: non-finite command [0.1, nan, 0, 0] at t = 0.200 s"
+    (p,) = over_the_wire([wire.encode_statustext(M.MAV_SEVERITY_EMERGENCY, text)])
+    assert p.get_msgId() == wire.MSG_STATUSTEXT and p.severity == M.MAV_SEVERITY_EMERGENCY
+    assert p.text == text[:50] and (p.id, p.chunk_seq) == (0, 0)

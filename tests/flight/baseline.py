@@ -1,5 +1,6 @@
-"""The reference flights of the layout refactor (issue 11): the four scenarios, on true state and
-on the EKF, in one process and split across the two processes, seed 3. ``record`` flies them
+"""The reference flights: the four scenarios, on true state and on the EKF, in one process and
+split across the two processes, seed 3 (recorded for the layout refactor, issue 11; re-recorded
+for the quaternion plant of issue 12, which changed every flight in its last bits). ``record`` flies them
 and returns per flight the metrics that do not depend on the wall clock and a SHA-256 of the
 flight's time series (truth, estimate, command, applied, reference): equal digests mean
 bit-identical flights.
@@ -29,11 +30,7 @@ SEED = 3
 WALL_KEYS = ("wall_time_s", "rtf")  # measured, not flown
 SERIES = ("t", "truth", "estimate", "command", "applied", "reference")
 RECORD = Path(__file__).parent / "data" / "baseline_flights.json"
-SPLIT_INSTANCES = range(30, 230)  # TCP 4590-4789: away from the other tests' fixed instances
-# Split flights on true state are not repeatable run to run (main before the refactor too): the
-# autopilot arms as soon as the first HIL_STATE_QUATERNION arrives, while the simulator still
-# free-runs with zero commands until the first reply, so the start depends on wall timing.
-UNREPEATABLE = ("truth/split",)
+SPLIT_INSTANCES = range(60, 250)  # TCP 4620-4809: away from the other tests' fixed instances (< 60)
 
 
 def cpu_model() -> str:

@@ -1,9 +1,8 @@
-"""The same seed gives bit-identical flights before and after the layout refactor (issue 11):
-the four scenarios, truth and EKF, in one process and split, against the record made on main
-before it (tests/flight/baseline.py). On the recording CPU the digests of the time series and
-every metric must be equal; numba compiles for the host, so elsewhere the metrics must agree
-to 1e-9 (relative). Split flights on true state are not repeatable run to run even on main
-(``baseline.UNREPEATABLE``); for them the tracking must stay within the spread seen there."""
+"""The same seed gives bit-identical flights: the four scenarios, truth and EKF, in one process
+and split, against the record (tests/flight/baseline.py). On the recording CPU the digests of
+the time series and every metric must be equal; numba compiles for the host, so elsewhere the
+metrics must agree to 1e-9 (relative). Split flights are repeatable too: the simulator does not
+advance before the autopilot's first reply (sitl/pacing.py)."""
 from __future__ import annotations
 
 import json
@@ -30,12 +29,6 @@ def _close(a, b) -> bool:
 def test_flight_is_the_recorded_one(scenario, estimator, mode):
     recorded = RECORD["flights"][baseline.key(scenario, estimator, mode)]
     flown = baseline.fly_one(scenario, estimator, mode)
-    if f"{estimator}/{mode}" in baseline.UNREPEATABLE:
-        got, want = flown["metrics"], recorded["metrics"]
-        assert got["landed_and_disarmed"] == want["landed_and_disarmed"]
-        assert got["rms_pos_err_m"] == pytest.approx(want["rms_pos_err_m"], rel=0.25)
-        assert got["max_pos_err_m"] <= 2.0 * want["max_pos_err_m"]
-        return
     assert set(flown["metrics"]) == set(recorded["metrics"])
     if RECORD["cpu"] == baseline.cpu_model():
         assert flown["metrics"] == recorded["metrics"]

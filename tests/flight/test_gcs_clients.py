@@ -15,6 +15,7 @@ from pymavlink import mavutil
 from autopilot.commander.modes import Mode
 from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT, register
 from coax_sim.launcher import Pair
+from sitl.truth_log import TRUTH_FILE
 
 pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
 
@@ -195,4 +196,4 @@ def test_coax_sim_run_prints_the_addresses_and_ctrl_c_stops_both(tmp_path):
             s.bind(("127.0.0.1", port))
             if kind == socket.SOCK_STREAM:
                 s.listen()
-    assert (tmp_path / "run" / "sim_truth.npz").exists() and (tmp_path / "run" / "autopilot.ulg").exists()
+    assert (tmp_path / "run" / TRUTH_FILE).exists() and (tmp_path / "run" / "autopilot.ulg").exists()

@@ -13,7 +13,8 @@ from pyulog import ULog
 from autopilot.logger.flight_ulog import read_flight, write_flight
 from coax_model.airframe import load_airframe
 from coax_sim import plots
-from coax_sim.plot_log import add_plot_parser, plot_log
+from coax_sim.cli import main as coax_sim
+from coax_sim.plot_log import add_plot_parser, plot_log, read_log
 from coax_sim.runner import fly
 
 pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
@@ -139,3 +140,47 @@ def test_a_log_without_ground_truth_is_refused_clearly(tmp_path):
                      "disarmed")
     with pytest.raises(ValueError, match="no ground truth"):
         plot_log(path, tmp_path / "out")
+
+
+def test_a_truncated_log_plots_what_it_holds_and_says_so(logged, tmp_path, capsys):
+    """A log cut in half (a writer killed mid-flight): the steps every series holds up to the
+    cut are plotted, and the console and summary.md say the log is truncated."""
+    _, path, _ = logged
+    raw = path.read_bytes()
+    half = tmp_path / "half.ulg"
+    half.write_bytes(raw[:len(raw) // 2])
+    assert coax_sim(["plot", str(half), "--out", str(tmp_path / "out"), "--no-svg"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{half}: truncated at byte {len(raw) // 2}: the first" in err
+    data, note = read_log(half)
+    full = read_flight(path)
+    n = len(data.t)
+    assert 0 < n < len(full.t) and note.startswith("truncated") and f"{data.t[-1]:.2f} s" in note
+    for name in ("t", "truth", "estimate", "command", "applied"):  # the full log's first n steps
+        got, want = getattr(data, name), getattr(full, name)[:n]
+        assert len(got) == n and np.array_equal(got, want, equal_nan=True), name
+    assert list(data.phase) == list(full.phase[:n])
+    table = dict(re.findall(r"^\| (\w+) \| (.+) \|$", (tmp_path / "out" / "summary.md").read_text(), re.M))
+    assert table["log"] == note
+    assert (tmp_path / "out" / "position.png").stat().st_size > 20_000
+
+
+def test_a_file_that_is_no_flight_log_is_refused_in_one_line(logged, tmp_path, capsys):
+    """Missing, empty, not a ULog, cut before any data, a ULog of something else: one line
+    naming the problem, exit 2 (was: a traceback, or "has no ground truth")."""
+    from autopilot.logger.ulog import UlogWriter
+    _, path, _ = logged
+    (tmp_path / "empty.ulg").write_bytes(b"")
+    (tmp_path / "flight.csv").write_text("t,x\n0,1\n")
+    (tmp_path / "head.ulg").write_bytes(path.read_bytes()[:100])
+    other = UlogWriter(tmp_path / "px4.ulg", 0, {"sys_name": "PX4"}, {})
+    other.close()
+    cases = {"missing.ulg": "cannot read: No such file or directory",
+             "empty.ulg": "empty file (0 bytes), not a flight log",
+             "flight.csv": "not a ULog file (it starts with b't,x\\n0,1\\n'); plot a flight.ulg",
+             "head.ulg": "truncated at byte 100, before the flight's first data",
+             "px4.ulg": "a ULog but not a coax-sim flight log (it has no 'coax_home')"}
+    for name, expect in cases.items():
+        assert coax_sim(["plot", str(tmp_path / name), "--out", str(tmp_path / "out")]) == 2, name
+        err = capsys.readouterr().err
+        assert err == f"coax-sim: error: {tmp_path / name}: {expect}\n", err

@@ -10,11 +10,13 @@ from coax_model.airframe import load_airframe
 from coax_sim.runner import fly
 from coax_sim.scenarios import ScenarioParams
 from coax_sim.split import fly_split
+from tests.flight import baseline
 
 pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
 
 AF = load_airframe()
 INSTANCE = 21  # TCP 4581 (and 4582): away from the other tests' instances (test_gcs_flights uses 11-15)
+REPEAT_INSTANCE = 40  # TCP 4600
 
 
 def test_split_equals_in_process_bit_for_bit(tmp_path):
@@ -49,3 +51,17 @@ def test_split_truth_helix_tracks_on_the_quantised_ground_truth(tmp_path):
     seen = split.data.estimate[:n, :3] - split.data.truth[:n, :3]
     assert 0 < np.abs(seen).max() <= 0.01
     assert "HIL_STATE_QUATERNION interval set to 4000 us" in (tmp_path / "sitl.log").read_text()
+
+
+def test_split_truth_flight_is_repeatable(tmp_path):
+    """The same split flight on true state twice: bit-identical (baseline.digest). The
+    autopilot arms at its first step; the simulator's first step waits for that reply however
+    long it takes, so the start does not depend on wall timing."""
+    digests = []
+    for k in range(2):
+        r = fly_split("takeoff", out_dir=tmp_path / str(k), estimator="truth", seed=baseline.SEED,
+                      instance=REPEAT_INSTANCE)
+        assert r.metrics["landed_and_disarmed"]
+        assert "0 free-run" in (tmp_path / str(k) / "sitl.log").read_text()
+        digests.append(baseline.digest(r.data))
+    assert digests[0] == digests[1]

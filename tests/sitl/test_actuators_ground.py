@@ -56,9 +56,11 @@ def test_starts_at_rest_on_the_ground_without_drift_or_jitter():
 
 def test_drop_from_half_a_metre_settles_and_rests():
     plant = Plant(AF)
-    plant.state[2] += 0.5
-    plant.state[3] = 0.05  # lands on one side first
-    plant.state[6] = 0.02  # the inverted pendulum falls to its stop
+    X = plant.state.copy()
+    X[2] += 0.5
+    X[3] = 0.05  # lands on one side first
+    X[6] = 0.02  # the inverted pendulum falls to its stop
+    plant.set_state(X)
     plant.step(np.zeros(4), 5000)
     X5 = plant.state.copy()
     zs = []

@@ -1,5 +1,6 @@
 """``coax-sitl`` as a process: the serve default, speed factor, clean stop on SIGTERM / SIGINT
-(port released, truth log written)."""
+(port released, truth log written), the truth log of a killed simulator, one simulator per
+instance and port, the instance's and the ports' ranges."""
 import signal
 import socket
 import subprocess
@@ -10,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sitl.truth_log import TRUTH_FILE, read_truth
 from tests.sitl.rawpeer import RawPeer
 
 pytestmark = pytest.mark.slow  # starts coax-sitl processes
@@ -68,9 +70,9 @@ def test_serve_is_the_default_and_stops_cleanly_on_sigterm(tmp_path):
     assert rc == 0, err
     assert "simulator on tcp 127.0.0.1:4568" in err and "stopped at t = 0.200 s after 50 steps" in err
     assert port_free(4568)
-    log = np.load(tmp_path / "sim_truth.npz")
-    assert log["t"].shape == (50,) and log["state"].shape == (50, 18) and log["applied"].shape == (50, 4)
-    assert np.allclose(np.diff(log["t"]), 0.004) and log["armed"][10] and not log["armed"][9]
+    log = read_truth(tmp_path / TRUTH_FILE)
+    assert log.t.shape == (50,) and log.state.shape == (50, 18) and log.applied.shape == (50, 4)
+    assert np.allclose(np.diff(log.t), 0.004) and log.armed[10] and not log.armed[9] and log.complete
     assert (tmp_path / "sim_stats.json").exists()
 
 
@@ -125,3 +127,54 @@ def test_bad_options_are_clear_errors():
     assert r.returncode == 2 and "unknown sensor preset" in r.stderr
     r = subprocess.run(CMD + ["open-loop", "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "--inputs" in r.stdout
+
+
+def wait_listening(port, proc, timeout=60):
+    deadline = time.monotonic() + timeout
+    while not listening(port):
+        assert proc.poll() is None and time.monotonic() < deadline, "coax-sitl did not start"
+        time.sleep(0.05)
+
+
+def test_a_second_simulator_on_the_same_instance_fails_in_one_line():
+    proc = start("--instance", "9", "--quiet")
+    try:
+        wait_listening(4569, proc)
+        r = subprocess.run(CMD + ["--instance", "9"], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2
+        assert r.stderr.startswith(f"coax-sitl: error: instance 9 is in use by pid {proc.pid} ")
+        assert len(r.stderr.strip().splitlines()) == 1
+        assert listening(4569)  # the first one is untouched
+        rc, _ = stop(proc, signal.SIGTERM)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert rc == 0
+
+
+def test_a_taken_port_fails_in_one_line():
+    """Linux refuses a second listener on a port even with SO_REUSEADDR on both sockets (that
+    option only lets a new server bind over the closed connections' TIME_WAIT)."""
+    proc = start("--port", "4569", "--quiet")
+    try:
+        wait_listening(4569, proc)
+        r = subprocess.run(CMD + ["--port", "4569"], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2
+        assert r.stderr == "coax-sitl: error: cannot open the simulator link: Address already in use\n"
+        stop(proc, signal.SIGTERM)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--instance", "-1"], "--instance -1: must be 0..249"),
+    (["--instance", "70000"], "--instance 70000: must be 0..249"),
+    (["--port", "70000"], "--port 70000: must be 0..65535"),
+    (["--udp", "0"], "--udp 0: must be 1..65535")])
+def test_out_of_range_instance_and_ports_are_refused(args, message):
+    r = subprocess.run(CMD + args, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stderr.startswith(f"coax-sitl: error: {message}"), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

@@ -6,11 +6,12 @@ import sys
 import numpy as np
 import pytest
 
-from coax_model.airframe import load_airframe
+from coax_model.airframe import DEFAULT_AIRFRAME, load_airframe
 from coax_model.dynamics import hover_input
 from sitl.cli import main
 from sitl.open_loop import OUTPUT_COLUMNS
-from sitl.plant import Plant, PlantOptions
+from sitl.plant import STATE_NAMES, Plant, PlantOptions
+from sitl.step_limit import RK4_RADIUS, rk4_step_limit
 
 AF = load_airframe()
 
@@ -82,3 +83,68 @@ def test_console_script_help():
     for script in ("sitl.cli",):
         r = subprocess.run([sys.executable, "-m", script, "open-loop", "--help"], capture_output=True, text=True)
         assert r.returncode == 0 and "--ideal-actuators" in r.stdout
+
+
+@pytest.mark.parametrize("flags, expect", [
+    (["--dt", "0"], "--dt 0.0 s: the step must be a positive number of seconds"),
+    (["--dt", "-0.001"], "--dt -0.001 s: the step must be a positive number"),
+    (["--dt", "nan"], "--dt nan s: the step must be a positive number"),
+    (["--dt", "inf"], "--dt inf s: the step must be a positive number"),
+    (["--dt", "0.3"], "--dt 0.3 s: RK4 is unstable above 1.63 ms for this airframe: its stiffest mode, "
+                      "|lambda| = 1599/s resting on its feet"),
+    (["--dt", "0.006", "--no-ground"], "above 5.11 ms for this airframe: its stiffest mode, |lambda| = 509/s hovering"),
+    (["--x0", "z=nan"], "--x0: 'z=nan': not finite"),
+    (["--x0", "phi=inf,z=1"], "--x0: 'phi=inf': not finite"),
+])
+def test_bad_step_and_initial_state_are_one_line_and_exit_2(tmp_path, capsys, flags, expect):
+    """The issue's reproductions: --dt 0 divided by zero, --dt -0.001 integrated nothing, --dt 0.3
+    gave a wrong answer, --x0 z=nan gave NaN output; all exited 0 or with a traceback."""
+    f = _inputs(tmp_path, [(0, 0, 0, 0, 0), (1, 0, 0, 0, 0)])
+    out = tmp_path / "out.csv"
+    assert main(["open-loop", "--inputs", str(f), "--out", str(out), *flags]) == 2
+    err = capsys.readouterr().err
+    assert expect in err and err.count("\n") == 1, err
+    assert not out.exists()
+
+
+def test_an_airframe_rate_below_the_step_limit_is_named(tmp_path, capsys):
+    af = tmp_path / "slow.toml"
+    af.write_text(DEFAULT_AIRFRAME.read_text().replace("rate_hz = 1000.0 ", "rate_hz = 250.0 "))
+    f = _inputs(tmp_path, [(0, 0, 0, 0, 0), (0.1, 0, 0, 0, 0)])
+    assert main(["open-loop", "--inputs", str(f), "--airframe", str(af)]) == 2
+    err = capsys.readouterr().err
+    assert f"{af}: key 'physics.rate_hz': 250 Hz (a 4 ms step): RK4 is unstable above 1.63 ms" in err
+
+
+def test_rk4_radius_lies_inside_the_stability_region():
+    z = RK4_RADIUS * np.exp(1j * np.linspace(np.pi / 2, np.pi, 2001))
+    assert np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0)
+    z = 2.7 * np.exp(1j * np.radians(120.0))  # the boundary comes closest near 120 deg
+    assert np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) > 1.0
+
+
+def test_the_step_limit_is_where_the_resting_vehicle_goes_unstable():
+    """Resting on its feet, a yaw rate of 1e-6 rad/s dies out at 0.9 times the limit and grows
+    to the friction law's slip speed at 1.2 times it (the stiffest mode: friction on the feet
+    against the yaw inertia)."""
+    limit = rk4_step_limit(Plant(AF))
+    assert 1e-3 < limit.dt_max < 2e-3  # the default 1 kHz lies inside
+    for scale, grows in ((0.9, False), (1.2, True)):
+        plant = Plant(AF, PlantOptions(dt=scale * limit.dt_max))
+        X = plant.state.copy()
+        X[STATE_NAMES.index("psi_dot")] = 1e-6
+        plant.set_state(X)
+        plant.step(np.zeros(4), 300)
+        assert (abs(plant.state[STATE_NAMES.index("psi_dot")]) > 1e-3) == grows, scale
+
+
+def test_out_into_a_missing_folder_creates_it_and_an_unwritable_one_is_refused(tmp_path, capsys):
+    f = _inputs(tmp_path, [(0, 0, 0, 0, 0), (0.01, 0, 0, 0, 0)])
+    out = tmp_path / "new" / "folder" / "out.csv"
+    assert main(["open-loop", "--inputs", str(f), "--out", str(out)]) == 0
+    assert len(out.read_text().splitlines()) == 12  # header + 10 steps + the final state
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["open-loop", "--inputs", str(f), "--out", str(blocker / "out.csv")]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {blocker / 'out.csv'}: cannot write" in err and err.count("\n") == 1

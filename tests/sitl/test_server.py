@@ -11,7 +11,7 @@ import pytest
 from coax_link import wire
 from sitl.core import SimulatorCore
 from tests.sitl.rawpeer import RawPeer
-from tests.sitl.simhelpers import AF, INSTANCE, served
+from tests.sitl.simhelpers import AF, INSTANCE, served, truth_rows
 
 PORT = 4560 + INSTANCE
 
@@ -84,7 +84,7 @@ def test_units_groups_and_rates_over_two_seconds():
         assert b.current_battery == round(100 * pack.avionics_w / (pack.cells * pack.v_charged))  # cA, rotors off
         assert (b.current_consumed, b.battery_remaining, b.energy_consumed, b.temperature) == (0, 100, -1, 32767)
         wait_for(lambda: srv.stats["steps"] == 500)
-        assert srv.stats["lockstep_steps"] >= 499  # (step 0 free-runs if the first reply takes > 4 ms)
+        assert srv.stats["lockstep_steps"] == 500
 
 
 def test_lockstep_never_sends_the_next_step_before_the_reply():
@@ -102,18 +102,35 @@ def test_lockstep_never_sends_the_next_step_before_the_reply():
         msgs = peer.step()
         assert msgs[-1].time_usec == t_us + 4000
         peer.close()
-        assert srv.stats["free_steps"] <= 1
+        assert srv.stats["free_steps"] == 0
 
 
-def test_free_run_with_zero_commands_until_the_first_reply():
-    with served() as srv:
+def test_a_late_first_reply_still_starts_lockstep_at_the_first_step():
+    """The first step waits for its reply (within reply_timeout): its command acts at step 0
+    however long the autopilot took, so a flight does not depend on the wall clock."""
+    with served(log=True) as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        assert peer.step()[-1].time_usec == 0
+        assert peer.quiet_for(0.1)  # 25 free-run slots long: nothing advances
+        peer.reply(0, [0.2, 0.2, 0.0, 0.0], armed=True)
+        assert peer.step()[-1].time_usec == 4000
+        peer.close()
+        wait_for(lambda: srv.stats["steps"] == 1)
+        assert srv.stats["free_steps"] == 0
+        row = truth_rows(srv)
+        assert row.armed[0] and row.command[0, 2] == pytest.approx(0.2 * AF.rotor.w_max)
+
+
+def test_free_run_with_zero_commands_when_the_first_step_gets_no_reply():
+    with served(reply_timeout=0.2) as srv:
         peer = RawPeer(PORT)
         peer.heartbeat()
         t0 = time.monotonic()
         stamps = [peer.step()[-1].time_usec for _ in range(10)]  # never answered
         wall = time.monotonic() - t0
         assert stamps == [4000 * k for k in range(10)]
-        assert wall > 0.025  # free-run is paced at real time (speed factor 0 -> 1x)
+        assert wall > 0.2 + 0.025  # the grace, then free-run paced at real time (speed factor 0 -> 1x)
         assert srv.stats["free_steps"] >= 9 and not srv.core.armed
         peer.reply(stamps[-1])  # first reply: lockstep from now on
         t_us = peer.step()[-1].time_usec
@@ -124,7 +141,7 @@ def test_free_run_with_zero_commands_until_the_first_reply():
         peer.close()
 
 
-def test_out_of_range_controls_are_clipped_and_nan_rejected(caplog):
+def test_out_of_range_controls_are_clipped(caplog):
     caplog.set_level(logging.INFO, logger="coax_sitl")
     with served() as srv:
         peer = RawPeer(PORT)
@@ -136,18 +153,81 @@ def test_out_of_range_controls_are_clipped_and_nan_rejected(caplog):
         assert srv.core.command.tolist() == [-AF.servo.tau_max, 0.25 * AF.servo.tau_max, AF.rotor.w_max,
                                              0.5 * AF.rotor.w_max]
         assert srv.stats["clipped_values"] == 2 and srv.stats["clipped_msgs"] == 1
-        good = srv.core.command.copy()
-        peer.reply(t_us, [0.5, float("nan"), 0.0, 0.0], armed=True)
-        t_us2 = peer.step()[-1].time_usec  # a rejected reply still answers the step ...
-        assert t_us2 == t_us + 4000
-        assert srv.stats["rejected_nan"] == 1
-        assert srv.core.command.tolist() == good.tolist()  # ... and the previous command is kept
-        peer.reply(t_us2, [0.1, 0.1, 0.0, 0.0], armed=False)
+        peer.reply(t_us, [0.1, 0.1, 0.0, 0.0], armed=False)
         peer.step()
         assert not srv.core.armed and not srv.core.command.any()
         peer.close()
-    text = caplog.text
-    assert "2 control(s) clipped" in text and "controls[1] is NaN" in text and "rejected" in text
+    assert "2 control(s) clipped" in caplog.text
+
+
+def statustexts(msgs):
+    return [(m.severity, m.text) for m in msgs if m.get_type() == "STATUSTEXT"]
+
+
+def test_a_nan_command_stops_the_physics_and_the_lockstep_goes_on(caplog):
+    """The plant refuses the NaN: reported once (log, truth log, STATUSTEXT EMERGENCY); then the
+    steps keep coming on the stopped physics, the sensors seeing the vehicle at rest, encoded
+    without error; the connection stays up."""
+    caplog.set_level(logging.INFO, logger="coax_sitl")
+    with served(log=True) as srv:
+        x0 = srv.core.state.copy()
+        x0[2], x0[11] = 5.0, 1.0  # 5 m up, rolling at 1 rad/s: falling
+        srv.core.plant.set_state(x0)
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        for _ in range(50):
+            t_us = peer.step()[-1].time_usec
+            peer.reply(t_us, [0.5, 0.5, 0.0, 0.0], armed=True)
+        t_us = peer.step()[-1].time_usec
+        peer.reply(t_us, [0.5, float("nan"), 0.0, 0.0], armed=True)
+        msgs = peer.step()
+        texts = statustexts(msgs)
+        assert len(texts) == 1 and texts[0][0] == wire.mavlink.MAV_SEVERITY_EMERGENCY
+        assert texts[0][1].startswith("physics stopped: non-finite command [")
+        frozen = srv.core.state.copy()
+        gyro, acc = [], []
+        for k in range(1, 300):
+            hs = msgs[-1]
+            assert hs.time_usec == t_us + 4000 * k  # the clock goes on
+            gyro.append([hs.xgyro, hs.ygyro, hs.zgyro])
+            acc.append([hs.xacc, hs.yacc, hs.zacc])
+            peer.reply(hs.time_usec, [0.5, 0.5, 0.0, 0.0], armed=True)
+            msgs = peer.step()
+            assert not statustexts(msgs)  # once
+        assert np.array_equal(srv.core.state, frozen) and np.all(np.isfinite(frozen)) and frozen[11] > 0.9
+        # at rest: the gyro reads its bias and noise only, the accelerometer gravity (not free fall)
+        assert np.abs(np.mean(gyro, axis=0)).max() < 0.05
+        assert np.linalg.norm(np.mean(acc, axis=0)) == pytest.approx(AF.environment.g, abs=0.3)
+        peer.close()
+        logged = truth_rows(srv)
+    assert srv.core.fault is not None and srv.core.fault in caplog.text
+    assert [text for _, text in logged.events] == [f"physics stopped: {srv.core.fault}"]
+    assert logged.events[0][0] == pytest.approx(t_us / 1e6)
+
+
+def test_a_crash_is_reported_once_and_the_vehicle_lies_on_the_ground(caplog):
+    caplog.set_level(logging.INFO, logger="coax_sitl")
+    with served(log=True) as srv:
+        x0 = srv.core.state.copy()
+        x0[2], x0[3] = 1.0, 3.0  # 1 m up, nearly upside down: it falls onto its rotor
+        srv.core.plant.set_state(x0)
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        texts = []
+        for _ in range(750):  # 3 s, disarmed
+            msgs = peer.step()
+            texts += statustexts(msgs)
+            peer.reply(msgs[-1].time_usec)
+        peer.close()
+        wait_for(lambda: srv.stats["steps"] == 750)
+        logged = truth_rows(srv)
+    crash = srv.core.plant.crash
+    assert crash is not None and crash.part == "rotor" and crash.impact_speed_mps > 2.0
+    text = f"crash at t = {crash.t:.3f} s, impact {crash.impact_speed_mps:.1f} m/s ({crash.part})"
+    assert texts == [(wire.mavlink.MAV_SEVERITY_CRITICAL, text)]
+    assert text in caplog.text and logged.events == [(crash.t, text)]
+    assert srv.core.fault is None and np.all(np.isfinite(srv.core.state))
+    assert srv.core.state[2] < 0.6 and np.abs(srv.core.state[8:14]).max() < 0.05  # the body lies still, upside down
 
 
 def test_reconnection_continues_the_same_flight(caplog):
@@ -235,7 +315,7 @@ def test_udp_mode_probes_then_steps():
             peer.reply(msgs[-1].time_usec)
         peer.close()
         wait_for(lambda: srv.stats["steps"] == 50)
-        assert srv.stats["lockstep_steps"] >= 49
+        assert srv.stats["lockstep_steps"] == 50
 
 
 def _controller(samples, k):
@@ -273,7 +353,7 @@ def test_split_run_is_bit_identical_to_the_same_loop_in_process():
             peer.send(wire.encode_actuator_controls(asm.time_usec, cmd, scaling, armed))
         wait_for(lambda: srv.stats["steps"] == n)
         peer.close()
-        rows = srv.truth_log.arrays()["state"]
+        rows = truth_rows(srv).state
     assert len(rows) == n
     assert np.array_equal(rows, np.array(ref))
     assert np.abs(np.array(ref)[-1, 16:18]).min() > 10  # it really flew the commands

@@ -9,6 +9,7 @@ computed at step k acts during step k+1, so the previous command is a state.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,7 +18,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from autopilot.parameters import define, param, param_tuple
-from coax_model.airframe import Airframe
+from coax_model.airframe import Airframe, check_authority
 from coax_model.dynamics import hover_input
 from coax_model.linearize import linearize
 
@@ -152,10 +153,20 @@ def weight_matrices(config: ControllerConfig, n_z: int) -> tuple[np.ndarray, np.
 
 def design(airframe: Airframe, config: ControllerConfig = ControllerConfig()) -> LqrDesign:
     """Discrete LQR (``control.dlqr``) on the augmented ZOH model. Called at start-up and when
-    weights or the airframe change, never per step."""
+    weights or the airframe change, never per step. Refuses (ValueError, one line) an airframe
+    whose actuators cannot hold it (``check_authority``: the hover input lies inside the
+    limits with the loader's margin; an airframe built in code never met the loader), a
+    controller rate that is not a positive number, and a design the Riccati solver fails on."""
+    if not (math.isfinite(config.rate_hz) and config.rate_hz > 0):
+        raise ValueError(f"controller rate must be a positive number of Hz (got {config.rate_hz!r})")
+    check_authority(airframe)
     A, B, u0, Ad, Bd, tau = design_model(airframe, config)
     Qm, Rm = weight_matrices(config, Ad.shape[0])
-    K, _, _ = control.dlqr(Ad, Bd, Qm, Rm)
+    try:
+        K, _, _ = control.dlqr(Ad, Bd, Qm, Rm)
+    except np.linalg.LinAlgError as e:
+        raise ValueError(f"LQR design for airframe {airframe.name!r} ({airframe.source}) at "
+                         f"{config.rate_hz:g} Hz failed: {e}") from None
     return LqrDesign(np.asarray(K), Ad, Bd, A, B, u0, 1.0 / config.rate_hz, tau,
                      3 if config.integral else 0, config.delay_samples)
 

@@ -68,6 +68,15 @@ class EkfConfig:
     baro_timeout_s: float = 0.5
     mag_timeout_s: float = 0.5
 
+    # --- health (``Ekf.fault``) ---
+    # Variance bounds of position (m^2) and velocity ((m/s)^2) per axis: PX4 EKF2 constrains its
+    # variances to 1e6 (covariance.cpp, constrainStateVariances); beyond them the filter diverged.
+    pos_var_max_m2: float = 1e6
+    vel_var_max: float = 1e6
+    # A sensor whose every sample fails its innovation gate for this long makes the filter
+    # unhealthy (PX4's commander: test ratios >= 1 for 2 s is a navigation failure), s
+    innovation_fail_s: float = 2.0
+
     @property
     def horizon_s(self) -> float:
         """Lag of the fusion horizon behind the newest IMU sample: the largest sensor delay, s."""

@@ -42,6 +42,7 @@ from coax_model.frames import Home, geodetic_to_ned, wrap_pi
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
 
 _MAX_IMU_RATE_HZ = 2000.0  # sizes the IMU ring buffer
+SENSORS = ("gps", "baro", "mag")  # the aiding sensors, as EkfHealth names them
 
 
 class _ImuBuffer:
@@ -75,24 +76,43 @@ class _ImuBuffer:
 
 @dataclass
 class _Record:
-    """Mutable counters of one sensor."""
+    """Mutable counters of one sensor. ``last_t``: delivery time of the last usable sample;
+    ``last_fused_t``: valid time of the last fused one; ``rejected_since``: valid time of the
+    first of the rejections in a row (nan once a sample passes its gate). Seconds."""
     timeout_s: float
     last_t: float = math.nan
     fused: int = 0
     rejected: int = 0
-    last_rejected: bool = False
+    last_fused_t: float = math.nan
+    rejected_since: float = math.nan
 
-    def count(self, accepted: bool) -> None:
-        self.fused += accepted
-        self.rejected += not accepted
-        self.last_rejected = not accepted
+    @property
+    def last_rejected(self) -> bool:
+        return not math.isnan(self.rejected_since)
+
+    def count(self, accepted: bool, t_valid: float) -> None:
+        if accepted:
+            self.fused += 1
+            self.last_fused_t, self.rejected_since = t_valid, math.nan
+        else:
+            self.rejected += 1
+            if not self.last_rejected:
+                self.rejected_since = t_valid
+
+    def timed_out(self, t_now: float) -> bool:
+        return not t_now - self.last_t <= self.timeout_s  # also when nothing arrived yet (nan)
+
+    def rejecting_s(self, t_now: float) -> float:
+        """How long every sample has failed its gate, up to t_now (0: the last one passed, or the
+        sensor timed out)."""
+        return 0.0 if not self.last_rejected or self.timed_out(t_now) else t_now - self.rejected_since
 
     def status(self, t_now: float) -> SensorStatus:
-        if not t_now - self.last_t <= self.timeout_s:  # also when nothing arrived yet (nan)
+        if self.timed_out(t_now):
             health = SensorHealth.TIMED_OUT
         else:
             health = SensorHealth.REJECTED if self.last_rejected else SensorHealth.OK
-        return SensorStatus(health, self.last_t, self.fused, self.rejected)
+        return SensorStatus(health, self.last_t, self.fused, self.rejected, self.last_fused_t)
 
 
 def _inverse(S: np.ndarray) -> np.ndarray:
@@ -231,7 +251,55 @@ class Ekf:
     @property
     def health(self) -> EkfHealth:
         t_now = self._t if self._aligner is None else self._aligner.t
-        return EkfHealth(self.aligned, *(self._records[k].status(t_now) for k in ("gps", "baro", "mag")))
+        gps, baro, mag = (self._records[k].status(t_now) for k in SENSORS)
+        return EkfHealth(self.aligned, gps, baro, mag, self.fault())
+
+    def fault(self) -> str | None:
+        """Why the aligned filter is unhealthy, None if it is not (or not aligned yet): its state
+        or covariance not finite, a variance not positive, a position or velocity variance beyond
+        ``pos_var_max_m2`` / ``vel_var_max``, or a sensor's samples all rejected by their
+        innovation gate for ``innovation_fail_s``. Short (it goes into a 50-character
+        STATUSTEXT); the per-step check (a few us)."""
+        if self._aligner is not None:
+            return None
+        if not math.isfinite(self._x_out.sum() + self._x.sum()):  # as ``finite``
+            return "state not finite"
+        P = self._kf.P
+        if not math.isfinite(P.sum()):
+            return "covariance not finite"
+        var = P.diagonal().tolist()
+        if min(var) <= 0.0:
+            return "covariance not positive"
+        cfg = self.config
+        if max(var[ERR_POS]) > cfg.pos_var_max_m2:
+            return "position variance too large"
+        if max(var[ERR_VEL]) > cfg.vel_var_max:
+            return "velocity variance too large"
+        for name in SENSORS:
+            if self._records[name].rejecting_s(self._t) >= cfg.innovation_fail_s:
+                return f"{name} rejected for {cfg.innovation_fail_s:g} s"
+        return None
+
+    def finite(self) -> bool:
+        """The nominal states (horizon and output) and the covariance are all finite (tested on
+        their sums: values so large that a sum overflows count as not finite too)."""
+        return math.isfinite(self._x_out.sum() + self._x.sum() + self._kf.P.sum())
+
+    def since_fused(self, sensor: str) -> float:
+        """Seconds from the valid time of the last fused sample of ``sensor`` (one of SENSORS)
+        to the newest IMU sample; inf if none was fused."""
+        last = self._records[sensor].last_fused_t
+        return math.inf if math.isnan(last) else self._t - last
+
+    @property
+    def eph(self) -> float:
+        """Horizontal position accuracy, m: sqrt(var_north + var_east) at the fusion horizon, as
+        PX4's eph; nan before alignment."""
+        if self._aligner is not None:
+            return math.nan
+        P = self._kf.P
+        i = ERR_POS.start
+        return math.sqrt(max(P[i, i] + P[i + 1, i + 1], 0.0))
 
     def output_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(x, gyro): the nominal state (N_NOMINAL,) at the newest IMU time (layout in ``kernels``) and
@@ -271,6 +339,7 @@ class Ekf:
         self._kf.P = a.P
         self._t = self._t_d = a.t
         self._dt = a.dt
+        self._gyro = a.x[GYRO_BIAS].copy()  # the mean gyro at rest: the rate output is 0 until the next IMU sample
         self._baro_ref = a.baro_ref_m
 
     def _queue(self, t_valid: float, fuse: Callable[..., None], *args) -> None:
@@ -310,11 +379,11 @@ class Ekf:
     def _fuse_gps_now(self, t_valid: float, pos_ne: np.ndarray, vel: np.ndarray, R_pos: np.ndarray) -> None:
         ok_pos = self._update("gps_pos", t_valid, pos_ne - self._x[POS][:2], self._H_pos, R_pos)
         ok_vel = self._update("gps_vel", t_valid, vel - self._x[VEL], self._H_vel, self._R_vel)
-        self._records["gps"].count(ok_pos and ok_vel)
+        self._records["gps"].count(ok_pos and ok_vel, t_valid)
 
     def _fuse_baro_now(self, t_valid: float, height: float) -> None:
         y = np.array([height - (self._x[BARO_OFFSET] - self._x[POS][2])])
-        self._records["baro"].count(self._update("baro", t_valid, y, self._H_baro, self._R_baro))
+        self._records["baro"].count(self._update("baro", t_valid, y, self._H_baro, self._R_baro), t_valid)
 
     def _fuse_mag_now(self, t_valid: float, field_frd: np.ndarray) -> None:
         """Heading of the field rotated into NED with the full estimated attitude.
@@ -327,4 +396,4 @@ class Ekf:
         m = kernels.rotation(self._x[QUAT]) @ field_frd
         y = np.array([wrap_pi(math.atan2(m[1], m[0]) - self.config.mag_declination_rad)])
         R = np.array([[self.config.mag_std_gauss ** 2 / (m[0] ** 2 + m[1] ** 2)]])
-        self._records["mag"].count(self._update("mag", t_valid, y, self._H_mag, R))
+        self._records["mag"].count(self._update("mag", t_valid, y, self._H_mag, R), t_valid)

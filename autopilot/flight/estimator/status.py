@@ -5,6 +5,7 @@ Frames: NED local (origin at home), FRD body; quaternions [w, x, y, z] rotate FR
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,19 +38,23 @@ class SensorStatus:
     last_sample_t: float  # delivery time of the last usable sample, s (nan if none)
     fused: int  # samples fused
     rejected: int  # samples rejected by the gate (any of their tests)
+    last_fused_t: float = math.nan  # valid time of the last fused sample, s (nan if none)
 
 
 @dataclass(frozen=True)
 class EkfHealth:
-    """Alignment flag and per-sensor status; `ok` when aligned and every sensor is OK."""
+    """Alignment flag, per-sensor status and the filter's fault (``Ekf.fault``: why it is
+    unhealthy, None if it is not); `ok` when aligned, without a fault and every sensor OK."""
     aligned: bool
     gps: SensorStatus
     baro: SensorStatus
     mag: SensorStatus
+    fault: str | None = None
 
     @property
     def ok(self) -> bool:
-        return self.aligned and all(s.health is SensorHealth.OK for s in (self.gps, self.baro, self.mag))
+        return (self.aligned and self.fault is None
+                and all(s.health is SensorHealth.OK for s in (self.gps, self.baro, self.mag)))
 
 
 @dataclass(frozen=True)

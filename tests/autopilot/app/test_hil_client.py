@@ -64,9 +64,9 @@ def test_sensor_timeout_is_reported_commands_stop_and_the_client_reconnects():
     sim = RawSim()
     said: list[str] = []
     log = AutopilotLog()
-    stack = FlightStack(AF, estimator="ekf")
-    client = HilClient(stack, ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port, log=log,
-                       say=lambda text, file=None: said.append(text), sensor_timeout_s=TIMEOUT_S)
+    client = HilClient(ScenarioPilot(lambda: (FlightStack(AF, estimator="ekf"), None)), host="127.0.0.1",
+                       port=sim.port, log=log, say=lambda text, file=None: said.append(text),
+                       sensor_timeout_s=TIMEOUT_S)
     th = threading.Thread(target=client.run, kwargs={"connect_deadline_s": 5.0, "until_done": False}, daemon=True)
     th.start()
     try:
@@ -98,11 +98,12 @@ def test_sensor_timeout_is_reported_commands_stop_and_the_client_reconnects():
 
 def test_truth_client_flies_on_the_ground_truth_message():
     sim = RawSim()
-    sim.core.plant.state[:8] = [0.3, -0.2, 1.5, 0.05, -0.04, 0.7, 0.02, -0.01]
-    sim.core.plant.state[8:11] = [0.1, 0.2, -0.3]
-    stack = FlightStack(AF, estimator="truth")
-    client = HilClient(stack, ScenarioPilot(stack, None), host="127.0.0.1", port=sim.port,
-                       say=lambda *a, **k: None)
+    x = sim.core.plant.state.copy()
+    x[:8] = [0.3, -0.2, 1.5, 0.05, -0.04, 0.7, 0.02, -0.01]
+    x[8:11] = [0.1, 0.2, -0.3]
+    sim.core.plant.set_state(x)
+    client = HilClient(ScenarioPilot(lambda: (FlightStack(AF, estimator="truth"), None)), host="127.0.0.1",
+                       port=sim.port, say=lambda *a, **k: None)
     th = threading.Thread(target=client.run, kwargs={"connect_deadline_s": 5.0, "until_done": False}, daemon=True)
     th.start()
     try:

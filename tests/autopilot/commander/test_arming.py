@@ -62,3 +62,27 @@ def test_a_takeoff_stops_the_preflight_timer():
     a.takeoff()
     a.update(5.0, landed=True)
     assert a.phase is Phase.FLYING
+
+
+def test_flying_in_any_mode_touches_down_after_landed_trigger_s_with_low_thrust():
+    """PX4's land detector: airborne first, then landed with low thrust for LNDMC_TRIG_TIME (1 s);
+    COM_DISARM_LAND counts from there, whatever the mode (not only in a landing)."""
+    a = ArmStateMachine(CommanderConfig(disarm_after_land_s=2.0))
+    a.arm(0.0, True), a.takeoff()
+    a.update(1.0, landed=True, low_thrust=True)
+    a.update(3.0, landed=True, low_thrust=True)  # still on the ground at the takeoff: not airborne yet
+    assert a.phase is Phase.FLYING
+    a.update(4.0, landed=False)  # airborne
+    a.update(5.0, landed=True, low_thrust=False)  # down at the ground, thrust up: a hover there
+    a.update(6.5, landed=True, low_thrust=False)
+    a.update(7.0, landed=True, low_thrust=True)  # ground contact, low thrust
+    a.update(7.5, landed=False)  # bounced: the trigger starts again
+    a.update(8.0, landed=True, low_thrust=True)
+    a.update(8.99, landed=True, low_thrust=True)
+    assert a.phase is Phase.FLYING and a.armed
+    a.update(9.0, landed=True, low_thrust=True)  # 1 s
+    assert a.touched_down and a.armed
+    a.update(10.99, landed=False)
+    assert a.armed
+    a.update(11.0, landed=False)
+    assert not a.armed

@@ -8,6 +8,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.logger import TlogWriter
+from tests.coax_cli.diskfull import fill_disk
 
 T0_US = 1_700_000_000_000_000  # a UNIX time in µs, as QGC stamps
 
@@ -65,3 +66,20 @@ def test_tlog_flushed_by_wall_clock(tmp_path):
     tlog.close()
     with pytest.raises(ValueError, match="closed"):
         tlog.write(sent[0][1].get_msgbuf(), T0_US)
+
+
+def test_a_disk_that_fills_stops_the_tlog_and_keeps_what_was_written(tmp_path):
+    path = tmp_path / "gcs.tlog"
+    sent = _packets()
+    told = []
+    tlog = TlogWriter(path, flush_interval_s=60, on_write_error=told.append)
+    room = sum(8 + len(m.get_msgbuf()) for _, m in sent[:12]) + 5  # 12 packets and a cut stamp
+    fill_disk(tlog, room)
+    for t_us, msg in sent:
+        tlog.write(msg.get_msgbuf(), t_us)
+    tlog.flush()
+    for t_us, msg in sent:  # still taken, dropped
+        tlog.write(msg.get_msgbuf(), t_us)
+    tlog.close()
+    assert told == ["Log gcs.tlog stopped: No space left on device"]
+    _assert_same(_read(path), sent[:12])

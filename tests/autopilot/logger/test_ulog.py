@@ -13,6 +13,7 @@ import pytest
 from pyulog import ULog
 
 from autopilot.logger import LogLevel, UlogWriter
+from tests.coax_cli.diskfull import fill_disk
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -205,3 +206,25 @@ def test_killed_writer_leaves_log_up_to_last_second(tmp_path):
     np.testing.assert_array_equal(i, np.arange(len(i)))  # no gap, nothing lost before the tail
     assert stamps[-1] >= kill_us - 1.2e6  # every sample older than 1.2 s is in the file
     assert len(i) >= 200
+
+
+def test_a_disk_that_fills_in_flight_stops_the_log_and_keeps_it_readable(tmp_path):
+    """The disk fills in the middle of a sample: warned once, every whole sample before it reads
+    back (pyulog skips the cut one), the writer keeps taking samples without error."""
+    path = tmp_path / "full.ulg"
+    told = []
+    log = UlogWriter(path, flush_interval_s=60, on_write_error=told.append)
+    topic = log.add_topic("tick", [("i", "uint32_t"), ("x", "double[8]")])
+    topic.write(0, [0, *range(8)])  # begins the data section: the definitions are on disk now
+    sample = 3 + 2 + 8 + 4 + 64  # message header, msg_id, timestamp, fields
+    fill_disk(log, room=100 * sample + 40)
+    for i in range(1, 1000):
+        topic.write(1000 * i, [i, *range(8)])
+        if i % 100 == 0:
+            log.flush()
+    log.log(LogLevel.ERROR, "after the disk filled", 10**6)
+    log.close()
+    assert told == ["Log full.ulg stopped: No space left on device"]
+    assert log.write_error is not None and "full.ulg: No space left on device" in log.write_error
+    (data,) = ULog(str(path)).data_list
+    np.testing.assert_array_equal(data.data["i"], np.arange(100))

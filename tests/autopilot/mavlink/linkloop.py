@@ -1,7 +1,8 @@
 """In-process vehicle + MAVLink module + a GCS peer: messages cross as packed bytes (the GCS's
-pymavlink packs, the vehicle's parser parses and back), the plant is SimulatorCore on the true
-state (no sensors; its battery samples go to the module as over the simulator link). Sim time
-only."""
+pymavlink packs, the vehicle's parser parses and back), the plant is SimulatorCore. The vehicle
+flies on the true state (no sensors; its battery samples go to the module as over the simulator
+link) or, with ``estimator="ekf"``, on its EKF fed the simulated sensors as quantised for the
+wire. Sim time only."""
 from __future__ import annotations
 
 import numpy as np
@@ -17,10 +18,10 @@ AF = load_airframe()
 
 
 class LinkLoop:
-    def __init__(self, params_path=None, gcs_ids=(245, 190)):
-        self.core = SimulatorCore(AF, sensors=False)
+    def __init__(self, params_path=None, gcs_ids=(245, 190), estimator="truth", seed=0):
+        self.core = SimulatorCore(AF, seed=seed, sensors=estimator == "ekf")
         self.params = ParamStore(path=params_path)
-        self.vehicle, self.module = build_vehicle(AF, self.params, estimator="truth", home=self.core.home)
+        self.vehicle, self.module = build_vehicle(AF, self.params, estimator=estimator, home=self.core.home)
         self.gcs = wire.new_mavlink(*gcs_ids)  # the GCS's packer
         self.gcs_parser = wire.new_mavlink(*gcs_ids)
         self.vehicle_parser = wire.new_mavlink(1, 1)
@@ -43,9 +44,13 @@ class LinkLoop:
 
     def step(self) -> None:
         core, t = self.core, self.core.t
-        for s in wire.quantize_samples(core.sensor_step(want_truth=False)[0]):  # the battery's, as over the link
+        stack = self.vehicle.stack
+        for s in wire.quantize_samples(core.sensor_step(want_truth=False)[0]):  # as over the link
             self.module.observe(s)
-        self.vehicle.stack.set_truth(core.plant.q.copy(), core.plant.qd.copy())
+            if stack.estimator is not None:
+                stack.handle(s)
+        if stack.estimator is None:
+            stack.set_truth(core.plant.q.copy(), core.plant.qd.copy())
         cmd = self.vehicle.step(t)
         self.module.update(t, cmd)
         core.apply(cmd, self.vehicle.armed)

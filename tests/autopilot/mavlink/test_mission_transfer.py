@@ -427,3 +427,24 @@ def test_opaque_id_is_zero_when_empty_and_follows_content():
     assert [store.opaque_id(t) for t in (MISSION, FENCE, RALLY)] == [0, 0, 0] and store.items(FENCE) == ()
     store.replace(MISSION, OLD)
     assert store.opaque_id(MISSION) == mt.opaque_id(list(OLD)) != mt.opaque_id(OLD[::-1]) != 0
+
+
+def test_a_check_refuses_a_complete_upload_with_its_result_and_reason():
+    """The vehicle's feasibility check (``check``) sees the whole valid list; a refusal is the ACK
+    with its MAV_MISSION_RESULT and a STATUSTEXT, and the stored list stays."""
+    link = Link()
+    seen = []
+
+    def check(mission_type, items):
+        seen.append((mission_type, items))
+        return (mt.INVALID_PARAM7, "Mission rejected: waypoint 2 below home") if items[1].z < 0 else None
+
+    link.proto = mt.MissionProtocol(link.store, new_mavlink(*VEHICLE), check=check,
+                                    on_change=lambda mtype, items: link.changes.append((mtype, items)))
+    bad = (wp(0), wp(1, z=-100.0))
+    replies = link.upload(bad)
+    assert briefs(replies[-1]) == [("MISSION_ACK", mt.INVALID_PARAM7),
+                                   ("STATUSTEXT", "Mission rejected: waypoint 2 below home")]
+    assert [(mtype, keys(items)) for mtype, items in seen] == [(MISSION, keys(bad))] and link.old_intact()
+    good = (wp(0), wp(1))
+    assert briefs(link.upload(good)[-1]) == ack(mt.ACCEPTED) and keys(link.store.items(MISSION)) == keys(good)

@@ -42,7 +42,7 @@ def test_denials_return_the_px4_codes_and_a_reason():
 def test_arming_needs_the_estimator_ready():
     c = vehicle(FlightStack(AF, estimator="ekf"))
     code, why = c.arm(0.0)
-    assert code == M.MAV_RESULT_TEMPORARILY_REJECTED and "estimator" in why and not c.armed
+    assert code == M.MAV_RESULT_TEMPORARILY_REJECTED and "EKF aligning" in why and not c.armed
 
 
 def test_preflight_auto_disarm_after_com_disarm_prflt():

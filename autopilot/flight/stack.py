@@ -29,6 +29,7 @@ from autopilot.flight.trajectories import FlatOutput, Segment, Takeoff, Trajecto
 from coax_model.airframe import Airframe
 from coax_model.dynamics import hover_input
 from coax_model.frames import Home
+from coax_model.jit import all_finite
 from coax_model.samples import BatterySample
 
 ESTIMATORS = ("truth", "ekf")
@@ -218,7 +219,7 @@ class FlightStack:
         broken = est is not None and est.ekf.aligned and not est.ekf.finite()
         if est is not None and est.ekf.aligned and not broken:
             self.q, self.qd = est.state()
-        if not broken and math.isfinite(self.q.sum() + self.qd.sum()):  # a NaN or inf spoils the sum
+        if not broken and all_finite(self.q) and all_finite(self.qd):
             self._good = (self.q, self.qd)
             return
         self.q, self.qd = self._good
@@ -259,7 +260,7 @@ class FlightStack:
     def _commanded(self, t: float, u: np.ndarray) -> np.ndarray:
         """The command, with a non-finite one replaced by the guarded fallback's; tells the hinge
         observer which servo torques act until the next step."""
-        if not math.isfinite(u.sum()):
+        if not all_finite(u):
             self._fall_back(t, "command not finite")
             u = self._fallback_command(t)
         if self.estimator is not None:

@@ -39,6 +39,7 @@ from autopilot.flight.estimator.kernels import (
 )
 from autopilot.flight.estimator.status import EkfHealth, Estimate, Innovation, SensorHealth, SensorStatus
 from coax_model.frames import Home, geodetic_to_ned, wrap_pi
+from coax_model.jit import all_finite
 from coax_model.samples import BaroSample, GpsSample, ImuSample, MagSample, ServoSample
 
 _MAX_IMU_RATE_HZ = 2000.0  # sizes the IMU ring buffer
@@ -262,10 +263,10 @@ class Ekf:
         STATUSTEXT); the per-step check (a few us)."""
         if self._aligner is not None:
             return None
-        if not math.isfinite(self._x_out.sum() + self._x.sum()):  # as ``finite``
+        if not (all_finite(self._x_out) and all_finite(self._x)):
             return "state not finite"
         P = self._kf.P
-        if not math.isfinite(P.sum()):
+        if not all_finite(P):
             return "covariance not finite"
         var = P.diagonal().tolist()
         if min(var) <= 0.0:
@@ -281,9 +282,8 @@ class Ekf:
         return None
 
     def finite(self) -> bool:
-        """The nominal states (horizon and output) and the covariance are all finite (tested on
-        their sums: values so large that a sum overflows count as not finite too)."""
-        return math.isfinite(self._x_out.sum() + self._x.sum() + self._kf.P.sum())
+        """The nominal states (horizon and output) and the covariance are all finite."""
+        return all_finite(self._x_out) and all_finite(self._x) and all_finite(self._kf.P)
 
     def since_fused(self, sensor: str) -> float:
         """Seconds from the valid time of the last fused sample of ``sensor`` (one of SENSORS)

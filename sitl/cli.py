@@ -59,6 +59,8 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from pymavlink.dialects.v20 import common as mavlink
+
     from sitl.core import SimulatorCore
     from sitl.hil_server import HilServer, pin_to_cpu, write_outputs
     from sitl.truth_log import TRUTH_FILE, TruthLog
@@ -73,10 +75,14 @@ def _simulate(args: argparse.Namespace) -> int:
     stopper = _StopOnSignal()
     previous = {sig: signal.signal(sig, stopper) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
+        def warn(text: str) -> None:  # the truth log's write failed (once, from its flusher thread)
+            server.notify(mavlink.MAV_SEVERITY_WARNING, text)
+
+        truth_log = TruthLog(log_dir / TRUTH_FILE, on_write_error=warn) if log_dir else None
         try:
             server = HilServer(core, instance=args.instance, host=args.host, port=args.port, udp_port=args.udp,
                                speed_factor=args.speed_factor, reply_timeout=args.reply_timeout,
-                               max_time_s=args.max_time, truth_log=TruthLog(log_dir / TRUTH_FILE) if log_dir else None)
+                               max_time_s=args.max_time, truth_log=truth_log)
         except OSError as e:  # e.g. the port is taken
             raise ValueError(f"cannot open the simulator link: {e.strerror or e}") from None
         stopper.attach(server)

@@ -29,6 +29,7 @@ import json
 import logging
 import math
 import os
+import queue
 import socket
 import time
 from pathlib import Path
@@ -220,6 +221,7 @@ class HilServer:
         self.pacer = Pacer(speed_factor, reply_timeout, core.period_us)
         self.max_time_s = max_time_s
         self.truth_log = truth_log
+        self._notices: queue.SimpleQueue[tuple[int, str]] = queue.SimpleQueue()  # see ``notify``
         self._stopping = False
         self._tx = wire.new_mavlink(wire.SIM_SYSTEM_ID, wire.SIM_COMPONENT_ID)
         self._truth_interval = int(truth_interval_us)
@@ -321,10 +323,17 @@ class HilServer:
             stats["steps"] += 1
             for event in core.take_events():
                 self._report(event)
+            while not self._notices.empty():
+                self._link.send(wire.pack(self._tx, wire.encode_statustext(*self._notices.get())))
             self._bundle = None
             delay = pacer.sleep_s(core.time_usec, time.monotonic())
             if delay > 0.0:
                 time.sleep(delay)
+
+    def notify(self, severity: int, text: str) -> None:
+        """A STATUSTEXT (MAV_SEVERITY_*) for the autopilot, sent after the current step; callable
+        from any thread (the truth log's flusher reports a failed write with it)."""
+        self._notices.put((severity, text))
 
     def _report(self, event: SimEvent) -> None:
         """A crash or a fault, once: the log, the truth log and a STATUSTEXT to the autopilot."""

@@ -357,3 +357,39 @@ def test_split_run_is_bit_identical_to_the_same_loop_in_process():
     assert len(rows) == n
     assert np.array_equal(rows, np.array(ref))
     assert np.abs(np.array(ref)[-1, 16:18]).min() > 10  # it really flew the commands
+
+
+
+def test_a_truth_log_that_cannot_be_written_is_told_to_the_autopilot_once_and_the_steps_go_on(tmp_path):
+    """The disk fills under the truth log: its flusher reports once through ``HilServer.notify``
+    (wired as coax-sitl wires it), and the autopilot gets one STATUSTEXT WARNING; the steps go on."""
+    import threading
+
+    from sitl.hil_server import HilServer
+    from sitl.truth_log import TRUTH_FILE, TruthLog
+    from tests.coax_cli.diskfull import fill_disk
+
+    def warn(text: str) -> None:
+        srv.notify(wire.mavlink.MAV_SEVERITY_WARNING, text)
+
+    truth_log = TruthLog(tmp_path / TRUTH_FILE, on_write_error=warn)
+    srv = HilServer(SimulatorCore(AF, seed=1), instance=INSTANCE, truth_log=truth_log)
+    th = threading.Thread(target=srv.serve, daemon=True)
+    th.start()
+    disk = fill_disk(truth_log, room=0)
+    peer = RawPeer(PORT)
+    peer.heartbeat()
+    texts = []
+    for k in range(300):
+        msgs = peer.step()
+        texts += statustexts(msgs)
+        peer.reply(msgs[-1].time_usec)
+        if k == 100:
+            truth_log.flush()  # what the flusher does each wall second, now
+    peer.close()
+    srv.stop()
+    th.join(5.0)
+    truth_log.close()
+    assert disk.failed_writes == 1  # warned and stopped at the first failure; later rows dropped
+    assert texts == [(wire.mavlink.MAV_SEVERITY_WARNING, "Log sim_truth.bin stopped: No space left on device")]
+    assert srv.stats["steps"] >= 299  # the last reply may come after the stop

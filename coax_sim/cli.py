@@ -115,7 +115,8 @@ def _fly(args: argparse.Namespace) -> int:
     from autopilot.logger.flight_ulog import write_flight
     write_flight(result.data, out / "flight.ulg", param_values(ctl),
                  {"scenario": args.scenario, "seed": args.seed, "estimator": args.estimator,
-                  "sensor_preset": args.sensor_preset, "mode": args.mode}, airframe=plant_af_scaled)
+                  "sensor_preset": args.sensor_preset, "mode": args.mode}, airframe=plant_af_scaled,
+                 texts=result.events)
     print(f"wrote {out / 'metrics.json'}, {out / 'flight.npz'} and {out / 'flight.ulg'}")
     if args.plot:
         from coax_sim.plot_log import plot_log

@@ -57,6 +57,7 @@ class FlightResult:
     metrics: dict = field(default_factory=dict)
     crash: str | None = None  # "crash at t = ..., impact ... m/s (part)" if the vehicle crashed
     fault: str | None = None  # "physics stopped: <the plant's fault>" if the plant faulted
+    events: list[tuple[float, int, str]] = field(default_factory=list)  # the simulator's (t s, MAV_SEVERITY, text)
 
 
 def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airframe: Airframe,
@@ -91,6 +92,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         command=(4,), applied=(4,)).items()}
     phases = np.empty(n_max, dtype=object)
     next_report = progress_every_s
+    events: list[tuple[float, int, str]] = []
     disarmed_at = None
     driver = ScenarioDriver(stack, script)
     k = 0
@@ -123,6 +125,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         phases[k] = phase = stack.phase.value
         core.advance()
         for event in core.take_events():
+            events.append((event.t, event.severity, event.text))
             if progress:
                 progress(event.text)
         if plant.crash is not None or plant.fault is not None:
@@ -143,4 +146,4 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     out = run_metrics(data, plant_airframe, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=dt, wall_time_s=time.perf_counter() - wall0,
                       sensor_preset=sensor_preset, crash=crash)
-    return FlightResult(data, out, crash, fault_text(plant.fault) if plant.fault is not None else None)
+    return FlightResult(data, out, crash, fault_text(plant.fault) if plant.fault is not None else None, events)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.flight.control.design import ControllerConfig
 from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS
@@ -97,21 +98,22 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
     plant_af = load_airframe(airframe_path)
     script = build_script(scenario, ground_position(ap_af), params)
     data = merge_logs(out_dir, script.tracking)
-    crash, fault = simulator_events(out_dir)
+    events = simulator_events(out_dir)
+    crash = next((text for _, _, text in events if text.startswith(CRASH_PREFIX)), None)
+    fault = next((text for _, _, text in events if text.startswith(FAULT_PREFIX)), None)
     out = run_metrics(data, plant_af, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=data.t[1] - data.t[0],
                       wall_time_s=wall, sensor_preset=sensor_preset, mode="split", crash=crash)
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
-    return FlightResult(data, out, crash, fault)
+    return FlightResult(data, out, crash, fault, events)
 
 
-def simulator_events(out_dir: Path) -> tuple[str | None, str | None]:
-    """The texts of the crash and of the fault events in the run folder's truth log (None for
-    one that did not happen), as ``FlightResult`` has them."""
-    texts = [text for _, text in read_truth(out_dir / TRUTH_FILE).events]
-    crash = next((text for text in texts if text.startswith(CRASH_PREFIX)), None)
-    fault = next((text for text in texts if text.startswith(FAULT_PREFIX)), None)
-    return crash, fault
+def simulator_events(out_dir: Path) -> list[tuple[float, int, str]]:
+    """The simulator's events in the run folder's truth log as ``FlightResult.events`` has them:
+    (t s, MAV_SEVERITY as the simulator sent it: CRITICAL for a crash, EMERGENCY for a fault)."""
+    def severity(text: str) -> int:
+        return mavlink.MAV_SEVERITY_EMERGENCY if text.startswith(FAULT_PREFIX) else mavlink.MAV_SEVERITY_CRITICAL
+    return [(t, severity(text), text) for t, text in read_truth(out_dir / TRUTH_FILE).events]
 
 
 def merge_logs(out_dir: Path, tracking: tuple[float, float]) -> FlightData:

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -261,11 +261,13 @@ class FlightUlog:
 
 
 def write_flight(data: FlightData, path: str | os.PathLike, params: dict[str, int | float],
-                 info: dict[str, str | int], *, airframe: Airframe, home: Home = Home()) -> None:
+                 info: dict[str, str | int], *, airframe: Airframe, home: Home = Home(),
+                 texts: Iterable[tuple[float, int, str]] = ()) -> None:
     """Write an in-process flight (a ``coax_sim.runner.FlightData``) as a ULog, through the
     same recorder. Its raw sensor rows become samples again (GPS: fix 3, eph/epv and
     satellites unknown; baro: pressure and temperature unknown); it holds no EKF internals
-    and no magnetometer, so those topics stay empty."""
+    and no magnetometer, so those topics stay empty. ``texts``: logged messages (t s, syslog
+    severity = MAV_SEVERITY, text), e.g. the simulator's crash."""
     delay = airframe.sensors.gps.delay_s
     with FlightUlog(path, params, info, airframe=airframe, home=home, tracking=data.tracking) as log:
         for k in range(len(data.t)):
@@ -280,6 +282,8 @@ def write_flight(data: FlightData, path: str | os.PathLike, params: dict[str, in
                                  math.nan, math.nan, 0))
         for r in data.baro:
             log.sensor(BaroSample(float(r[0]), math.nan, math.nan, float(r[1]) + home.alt_m))
+        for t, severity, text in texts:
+            log.text(t, severity, text)
 
 
 @dataclass

@@ -17,8 +17,14 @@ pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL proces
 AF = load_airframe()
 
 
-def test_an_in_process_crash_ends_the_flight_with_the_crash_in_the_result():
-    """A plant whose feet take 5 cm/s at most: the ordinary touchdown is a crash."""
+def test_an_in_process_crash_ends_the_flight_with_the_crash_in_the_result_and_the_ulog(tmp_path):
+    """A plant whose feet take 5 cm/s at most: the ordinary touchdown is a crash; flight.ulg (as
+    coax-sim fly writes it) holds it as a logged message at its time."""
+    from pymavlink.dialects.v20 import common as mavlink
+    from pyulog import ULog
+
+    from autopilot.logger.flight_ulog import write_flight
+
     brittle = AF.replace(contact=dataclasses.replace(AF.contact, crash_speed=0.05))
     r = fly("takeoff", plant_airframe=brittle, autopilot_airframe=AF)
     assert r.crash is not None and r.crash.startswith("crash at t = ") and r.crash.endswith(" m/s (foot)")
@@ -26,6 +32,11 @@ def test_an_in_process_crash_ends_the_flight_with_the_crash_in_the_result():
     assert r.data.t[-1] <= t_crash < r.data.t[-1] + 0.004  # it ended in the step of the crash
     assert r.fault is None and np.all(np.isfinite(r.data.truth))
     assert "crashed" in r.metrics["goal_failures"] and not r.metrics["goal_reached"]
+    assert [(sev, text) for _, sev, text in r.events] == [(mavlink.MAV_SEVERITY_CRITICAL, r.crash)]
+    write_flight(r.data, tmp_path / "flight.ulg", {}, {}, airframe=brittle, texts=r.events)
+    logged = [(m.timestamp / 1e6, m.message) for m in ULog(str(tmp_path / "flight.ulg")).logged_messages]
+    assert [text for _, text in logged] == [r.crash]
+    assert logged[0][0] == pytest.approx(t_crash, abs=1e-3)
 
 
 def test_a_forced_disarm_at_4_m_is_a_crash_both_processes_survive(tmp_path):

@@ -26,6 +26,13 @@ physics for good: the plant keeps its last finite state, and the clock, the sens
 battery go on, the sensors seeing the vehicle at rest at its last pose (no velocity, rates or
 acceleration), so an autopilot in lockstep keeps its clock and its failsafes. ``take_events``
 returns each of the two once, as the line the simulator reports.
+
+Failures (``sitl.failures``, docs/failures.md): ``inject(unit, type, instance)`` now, or
+``schedule(faults)`` at their sim times (applied at the start of the first tick at or after
+each). The samples of ``sensor_step`` and the command the plant gets pass through ``failures``;
+a stuck servo locks its hinge in the plant (``Plant.lock_hinges``). Their rng is its own stream
+of ``seed`` (SeedSequence child 5; the sensors use 0..4), drawn only while a GARBAGE or
+INTERMITTENT failure is active: with no failure the flight is bit-identical to one without.
 """
 from __future__ import annotations
 
@@ -40,6 +47,8 @@ from coax_model.dynamics import hover_input
 from coax_model.frames import Home
 from coax_model.samples import TruthSample
 from sitl.battery import STATUS_RATE_HZ, BatteryModel
+from sitl.failures import Failures
+from sitl.fault_schedule import Fault
 from sitl.plant import Crash, Plant, PlantOptions
 from sitl.sensors import SensorSuite, truth_from_plant
 
@@ -102,6 +111,21 @@ class SimulatorCore:
         self._sensed = False  # sensor_step() done for this tick
         self._told_crash = self._told_fault = False  # take_events() returned them
         self._at_rest: TruthSample | None = None  # what the sensors see once the plant faulted
+        imu = self.sensor_config.imu
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(5,)))
+        self.failures = Failures(rng, np.radians(imu.gyro_range_dps), imu.accel_range_g * 9.80665)
+        self._faults: list[Fault] = []  # scheduled, not yet applied (sorted by t)
+
+    def inject(self, unit: int, type_: int, instance: int) -> str | None:
+        """Apply a failure now (``Failures.inject``): None, or why the simulator does not do it."""
+        why = self.failures.inject(unit, type_, instance)
+        if why is None:
+            self.plant.lock_hinges(*self.failures.hinge_locks)
+        return why
+
+    def schedule(self, faults) -> None:
+        """Apply each Fault (``sitl.fault_schedule``) at the first tick at or after its t."""
+        self._faults = sorted([*self._faults, *faults], key=lambda f: f.t)
 
     @property
     def t(self) -> float:
@@ -140,6 +164,11 @@ class SimulatorCore:
         (None without sensors when ``want_truth`` is False: it costs a model evaluation)."""
         if self._sensed:
             raise RuntimeError(f"sensor_step() called twice at tick {self.tick}; call advance() first")
+        while self._faults and self._faults[0].t <= self.t + 1e-9:
+            f = self._faults.pop(0)
+            why = self.inject(f.unit, f.type_, f.instance)
+            if why is not None:
+                raise ValueError(f"scheduled fault at t = {f.t} s: {why}")
         need = want_truth or self.sensors is not None
         truth = self._truth() if need else None
         samples = self.sensors.update(truth) if self.sensors is not None and truth is not None else []
@@ -147,6 +176,7 @@ class SimulatorCore:
         self.battery.update(t, float(state[16]), float(state[17]))
         if self.tick % self.battery_every == 0:
             samples.append(self.battery.sample(t))
+        samples = self.failures.apply_samples(t, samples)
         self._sensed = True
         return samples, truth
 
@@ -182,6 +212,8 @@ class SimulatorCore:
                 q, qd = self.plant.state[6:8], self.plant.state[14:16]
                 u[0] = -self._kp * q[0] - self._kd * qd[0]
                 u[1] = -self._kp * q[1] - self._kd * qd[1]
+        if self.failures.any_active:
+            self.failures.apply_command(u, self.plant.state)
         return u
 
     def advance(self) -> None:

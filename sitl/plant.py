@@ -13,6 +13,12 @@ rotor disc's rim (``coax_model.airframe.Contact``). ``Plant.crash`` records the 
 anything but a foot, or a foot faster than ``contact.crash_speed``. A non-finite command, or a
 step whose result is not finite, stops the plant: the state stays the last finite one and
 ``Plant.fault`` says what happened and when (docs/model.md).
+
+A hinge can be locked (``Plant.lock_hinges``: a servo stuck, ``sitl.failures``): its rate is set
+to 0 and its acceleration is held at 0 as a constraint (the hinge's row and column of the mass
+matrix are replaced by the identity's, so the other seven accelerations are those of the system
+with that hinge rigid; the constraint torque is whatever it takes, the servo's tau_max does not
+bound it). Unlocked, the kernel takes the very same path as before.
 """
 from __future__ import annotations
 
@@ -22,7 +28,14 @@ import numpy as np
 
 from coax_model._generated import PARAM_NAMES
 from coax_model.airframe import Airframe
-from coax_model.dynamics import qv_accelerations_into, qv_applied_forces, qv_energy
+from coax_model.dynamics import (
+    qv_accelerations_into,
+    qv_applied_forces,
+    qv_bias_forces,
+    qv_energy,
+    qv_mass_matrix,
+    solve_spd,
+)
 from coax_model.frames import R_from_unit_quat, quat_from_R
 from coax_model.jit import jit
 from coax_model.kinematics import (
@@ -47,7 +60,7 @@ _POS, _QUAT, _HINGE, _NU, _VEL, _OMEGA, _HINGE_RATE, _ROTOR, N_Z = 0, 3, 7, 9, 9
 
 # Layout of the packed configuration vector passed to the compiled kernel.
 (_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
- _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _CRASH_SPEED, _N_CFG) = range(17)
+ _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _CRASH_SPEED, _LOCK_P, _LOCK_R, _N_CFG) = range(19)
 _D2, _D3 = PARAM_NAMES.index("d2"), PARAM_NAMES.index("d3")
 
 # Contact parts (the codes the kernel records) and their names in Crash.part.
@@ -209,7 +222,11 @@ def _rhs(Z, cmd, p, cfg, contacts, dZ, ws, info, record):
     _stops(Z, cfg, Q)
     if cfg[_GROUND] > 0.5:
         _contact(Z, R, p, cfg, contacts, Q, info, record, ws[88:97])
-    qv_accelerations_into(s, Z[_NU:_NU + 8], Q, p, M, h, dZ[_NU:_NU + 8])
+    if cfg[_LOCK_P] > 0.5 or cfg[_LOCK_R] > 0.5:
+        _locked_accelerations(s, Z[_NU:_NU + 8], Q, p, M, h, dZ[_NU:_NU + 8], cfg[_LOCK_P] > 0.5,
+                              cfg[_LOCK_R] > 0.5)
+    else:
+        qv_accelerations_into(s, Z[_NU:_NU + 8], Q, p, M, h, dZ[_NU:_NU + 8])
     # kinematics: r_W' = R v_B, q' = q (x) [0, omega_B] / 2, hinge angles' = their rates
     for i in range(3):
         dZ[_POS + i] = R[i, 0] * Z[_VEL] + R[i, 1] * Z[_VEL + 1] + R[i, 2] * Z[_VEL + 2]
@@ -221,6 +238,25 @@ def _rhs(Z, cmd, p, cfg, contacts, dZ, ws, info, record):
     dZ[_QUAT + 3] = 0.5 * (qw * c + qx * b - qy * a)
     dZ[_HINGE] = Z[_HINGE_RATE]
     dZ[_HINGE + 1] = Z[_HINGE_RATE + 1]
+
+
+@jit
+def _locked_accelerations(s, nu, Q, p, M, h, out, lock_p, lock_r):
+    """qv_accelerations_into with the locked hinges' accelerations constrained to 0: their rows
+    and columns of M become the identity's and their right-hand sides 0 (M stays SPD; the
+    constraint torque drops out with the row)."""
+    qv_mass_matrix(s, p, M)
+    qv_bias_forces(s, nu, p, h)
+    for i in range(8):
+        h[i] = Q[i] - h[i]
+    for i, locked in ((6, lock_p), (7, lock_r)):
+        if locked:
+            for j in range(8):
+                M[i, j] = 0.0
+                M[j, i] = 0.0
+            M[i, i] = 1.0
+            h[i] = 0.0
+    solve_spd(M, h, out)
 
 
 @jit
@@ -399,6 +435,20 @@ class Plant:
     @property
     def rotor_speeds(self) -> np.ndarray:
         return self._view[16:18]
+
+    @property
+    def hinge_locks(self) -> tuple[bool, bool]:
+        """(pitch, roll): which hinges are locked (see the module doc)."""
+        return bool(self._cfg[_LOCK_P] > 0.5), bool(self._cfg[_LOCK_R] > 0.5)
+
+    def lock_hinges(self, pitch: bool, roll: bool) -> None:
+        """Lock (True) or free each hinge from now on; a hinge newly locked stops dead (its rate
+        set to 0) at its present angle."""
+        for i, (flag, lock) in enumerate(((_LOCK_P, pitch), (_LOCK_R, roll))):
+            if lock and self._cfg[flag] < 0.5:
+                self._z[_HINGE_RATE + i] = 0.0
+                self._x[14 + i] = 0.0
+            self._cfg[flag] = 1.0 if lock else 0.0
 
     def set_state(self, X) -> None:
         """Set the state from an Euler state [q (8), qd (8), w1, w2] (``state`` reads it back)."""

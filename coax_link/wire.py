@@ -58,6 +58,7 @@ MSG_BATTERY_STATUS = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS  # 147
 MSG_STATUSTEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT  # 253
 MSG_DEBUG_VECT = mavlink.MAVLINK_MSG_ID_DEBUG_VECT  # 250
 CMD_SET_MESSAGE_INTERVAL = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
+CMD_INJECT_FAILURE = mavlink.MAV_CMD_INJECT_FAILURE  # 420
 
 # HIL_SENSOR fields_updated: PX4 takes a sensor only when its whole group is set.
 FIELDS_ACCEL = (mavlink.HIL_SENSOR_UPDATED_XACC | mavlink.HIL_SENSOR_UPDATED_YACC
@@ -734,6 +735,21 @@ def encode_set_message_interval(msg_id: int, interval_us: float, target_system: 
     """COMMAND_LONG SET_MESSAGE_INTERVAL: p1 message id, p2 interval us (-1 off, 0 default)."""
     return mavlink.MAVLink_command_long_message(target_system, target_component, CMD_SET_MESSAGE_INTERVAL, 0,
                                                 float(msg_id), float(interval_us), 0, 0, 0, 0, 0)
+
+
+def encode_inject_failure(unit: int, type_: int, instance: int, target_system: int = SIM_SYSTEM_ID,
+                          target_component: int = SIM_COMPONENT_ID) -> mavlink.MAVLink_command_long_message:
+    """COMMAND_LONG MAV_CMD_INJECT_FAILURE (420): p1 FAILURE_UNIT, p2 FAILURE_TYPE, p3 instance
+    (0 = all, else 1-based): the autopilot relays an accepted injection to the simulator with it."""
+    return mavlink.MAVLink_command_long_message(target_system, target_component, CMD_INJECT_FAILURE, 0,
+                                                float(unit), float(type_), float(instance), 0, 0, 0, 0)
+
+
+def decode_inject_failure(msg: Message) -> tuple[int, int, int]:
+    """(unit, type, instance) of a COMMAND_LONG 420; a NaN or unset parameter is 0."""
+    def whole(x: float) -> int:
+        return int(round(x)) if math.isfinite(x) else 0
+    return whole(msg.param1), whole(msg.param2), whole(msg.param3)
 
 
 def encode_command_ack(command: int, result: int, target_system: int = 0, target_component: int = 0

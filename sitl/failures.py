@@ -1,7 +1,8 @@
 """The failure state of one simulated vehicle: what MAV_CMD_INJECT_FAILURE (or a scheduled fault)
 has broken, and how it changes the samples and the command (docs/failures.md). No I/O, no clock.
 
-Units and types are MAVLink's FAILURE_UNIT / FAILURE_TYPE. ``inject`` answers None (applied) or
+Units and types are MAVLink's FAILURE_UNIT / FAILURE_TYPE; which ones are applied is
+``coax_link.failures``' table (``check``, shared with the autopilot). ``inject`` answers None (applied) or
 one line saying why the simulator does not do it (never pretend). ``apply_samples(t, samples)``
 maps the list ``SensorSuite.update`` (plus the BatterySample) returns, in its order; with no
 failure active it returns the very list it was given (bit-identical flights).
@@ -28,23 +29,35 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from pymavlink.dialects.v20 import common as mavlink
 
+from coax_link.failures import (  # noqa: F401 - the table
+    ACCEL,
+    ACTUATOR_TYPES,
+    BARO,
+    BATTERY,
+    BATTERY_TYPES,
+    DELAYED,
+    GARBAGE,
+    GPS,
+    GYRO,
+    INTERMITTENT,
+    MAG,
+    MOTOR,
+    OFF,
+    OK,
+    SENSOR_TYPES,
+    SENSORS,
+    SERVO,
+    SLOW,
+    STUCK,
+    WRONG,
+    U,
+    check,
+    type_name,
+    unit_name,
+)
 from coax_model.environment import isa_altitude_m
 from coax_model.samples import BaroSample, BatterySample, GpsSample, ImuSample, MagSample, ServoSample
-
-U = mavlink  # the enums' namespace
-GYRO, ACCEL, MAG, BARO, GPS = (U.FAILURE_UNIT_SENSOR_GYRO, U.FAILURE_UNIT_SENSOR_ACCEL,
-                               U.FAILURE_UNIT_SENSOR_MAG, U.FAILURE_UNIT_SENSOR_BARO,
-                               U.FAILURE_UNIT_SENSOR_GPS)
-BATTERY, MOTOR, SERVO = U.FAILURE_UNIT_SYSTEM_BATTERY, U.FAILURE_UNIT_SYSTEM_MOTOR, U.FAILURE_UNIT_SYSTEM_SERVO
-OK, OFF, STUCK, GARBAGE, WRONG, SLOW, DELAYED, INTERMITTENT = (
-    U.FAILURE_TYPE_OK, U.FAILURE_TYPE_OFF, U.FAILURE_TYPE_STUCK, U.FAILURE_TYPE_GARBAGE,
-    U.FAILURE_TYPE_WRONG, U.FAILURE_TYPE_SLOW, U.FAILURE_TYPE_DELAYED, U.FAILURE_TYPE_INTERMITTENT)
-SENSORS = (GYRO, ACCEL, MAG, BARO, GPS)
-SENSOR_TYPES = (OK, OFF, STUCK, GARBAGE, WRONG, SLOW, DELAYED, INTERMITTENT)
-ACTUATOR_TYPES = (OK, OFF, STUCK)
-BATTERY_TYPES = (OK, OFF, WRONG)
 
 NOT_UPDATED = math.nan  # a gyro or accel value not delivered in this tick's ImuSample
 
@@ -67,47 +80,6 @@ SLOW_FACTOR = 4  # SLOW keeps one sample in this many (rate / 4)
 DELAY_S = 0.3  # DELAYED: sim seconds
 INTERMITTENT_DROP = 0.5  # INTERMITTENT: probability each sample is dropped
 _EARTH_RADIUS_M = 6378137.0
-
-_TYPE_NAMES = {v: e.name.removeprefix("FAILURE_TYPE_") for v, e in mavlink.enums["FAILURE_TYPE"].items()}
-_UNIT_NAMES = {v: e.name.removeprefix("FAILURE_UNIT_") for v, e in mavlink.enums["FAILURE_UNIT"].items()}
-_NO_SUCH_SENSOR = {U.FAILURE_UNIT_SENSOR_OPTICAL_FLOW: "optical flow sensor",
-                   U.FAILURE_UNIT_SENSOR_VIO: "visual-inertial odometry",
-                   U.FAILURE_UNIT_SENSOR_DISTANCE_SENSOR: "distance sensor",
-                   U.FAILURE_UNIT_SENSOR_AIRSPEED: "airspeed sensor"}
-_LINKS = (U.FAILURE_UNIT_SYSTEM_RC_SIGNAL, U.FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL)
-
-
-def unit_name(unit: int) -> str:
-    return _UNIT_NAMES.get(unit, f"unit {unit}")
-
-
-def type_name(type_: int) -> str:
-    return _TYPE_NAMES.get(type_, f"type {type_}")
-
-
-def check(unit: int, type_: int, instance: int) -> str | None:
-    """None if the simulator applies (unit, type, instance), else why not (one line)."""
-    if type_ not in SENSOR_TYPES:
-        return f"failure type {type_} is not a FAILURE_TYPE"
-    if unit in _NO_SUCH_SENSOR:
-        return f"{unit_name(unit)}: the vehicle has no {_NO_SUCH_SENSOR[unit]}"
-    if unit in _LINKS:
-        return f"{unit_name(unit)}: a link failure is the autopilot's side, not the simulator's"
-    types: tuple[int, ...]
-    if unit in SENSORS:
-        types, count = SENSOR_TYPES, 1
-    elif unit in (MOTOR, SERVO):
-        types, count = ACTUATOR_TYPES, 2
-    elif unit == BATTERY:
-        types, count = BATTERY_TYPES, 1
-    else:
-        return f"{unit_name(unit)} is not simulated"
-    if type_ not in types:
-        allowed = ", ".join(type_name(t) for t in types)
-        return f"{unit_name(unit)} {type_name(type_)} is not simulated (only {allowed})"
-    if not 0 <= instance <= count:
-        return f"{unit_name(unit)} has no instance {instance} (0 = all, 1..{count})"
-    return None
 
 
 @dataclass

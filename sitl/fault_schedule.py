@@ -11,12 +11,9 @@ import math
 import re
 from typing import NamedTuple
 
-from sitl import failures as f
+from coax_link import failures as f
+from coax_link.failures import TYPES, UNITS  # the short names
 
-UNITS = {"gyro": f.GYRO, "accel": f.ACCEL, "mag": f.MAG, "baro": f.BARO, "gps": f.GPS,
-         "battery": f.BATTERY, "motor": f.MOTOR, "servo": f.SERVO}
-TYPES = {"ok": f.OK, "off": f.OFF, "stuck": f.STUCK, "garbage": f.GARBAGE, "wrong": f.WRONG,
-         "slow": f.SLOW, "delayed": f.DELAYED, "intermittent": f.INTERMITTENT}
 _SPEC = re.compile(r"t=([^:]*):([a-z]+)(\d*):([a-z]*)")
 
 

@@ -13,6 +13,10 @@ on the replies' time_usec from a connection's first step, free-run when that get
 pacing to ``speed_factor``, when the autopilot counts as gone) is ``sitl.pacing.Pacer``'s
 decision; this module does the sockets.
 
+A COMMAND_LONG MAV_CMD_INJECT_FAILURE (420) from the autopilot is ACKed at once (UNSUPPORTED with
+a log line for a failure the simulator does not apply) and applied (``SimulatorCore.inject``)
+at the start of the next step, before its sensors are sampled; logged, and a truth-log event.
+
 A crash or a fault of the vehicle (``SimulatorCore.take_events``) is reported once, after the
 step that found it: a log line, an event in the truth log, and a STATUSTEXT to the autopilot
 (before the next step). After a fault the lockstep goes on over the stopped physics.
@@ -37,7 +41,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from coax_link import wire
+from coax_link import failures, wire
 from sitl.core import SimEvent, SimulatorCore
 from sitl.pacing import Action, Pacer
 from sitl.truth_log import TruthLog
@@ -231,6 +235,7 @@ class HilServer:
         self._cmd = np.zeros(4)
         self._armed = False
         self._last_clip_warning = -math.inf
+        self._injections: list[tuple[int, int, int]] = []  # INJECT_FAILURE accepted, applied at the next step
         self.stats = {"steps": 0, "lockstep_steps": 0, "free_steps": 0, "connections": 0, "holds": 0,
                       "clipped_values": 0, "clipped_msgs": 0, "actuator_msgs": 0, "bad_data": 0}
         self._link: _TcpLink | _UdpLink
@@ -342,8 +347,25 @@ class HilServer:
             self.truth_log.event(event.t, event.text)
         self._link.send(wire.pack(self._tx, wire.encode_statustext(event.severity, event.text)))
 
+    def _inject(self) -> None:
+        """The failures the autopilot relayed since the last step, applied now (before this
+        step's sensors), each logged: the log line and a truth-log event."""
+        core = self.core
+        for unit, type_, instance in self._injections:
+            why = core.inject(unit, type_, instance)
+            if why is not None:  # checked when it came: cannot happen
+                log.warning("failure not injected: %s", why)
+                continue
+            text = f"failure injected: {failures.describe(unit, type_, instance)} at t = {core.t:.3f} s"
+            log.warning("%s", text)
+            if self.truth_log is not None:
+                self.truth_log.event(core.t, text)
+        self._injections = []
+
     def _make_bundle(self) -> bytes:
         core = self.core
+        if self._injections:
+            self._inject()
         samples, truth = core.sensor_step()
         t_us = core.time_usec
         iv = self._truth_interval
@@ -390,6 +412,15 @@ class HilServer:
                 result = mavlink.MAV_RESULT_ACCEPTED
             else:
                 result = mavlink.MAV_RESULT_FAILED  # no such stream here
+        elif m.command == wire.CMD_INJECT_FAILURE:
+            unit, type_, instance = wire.decode_inject_failure(m)
+            why = failures.check(unit, type_, instance)
+            if why is None:
+                self._injections.append((unit, type_, instance))
+                result = mavlink.MAV_RESULT_ACCEPTED
+            else:
+                log.warning("INJECT_FAILURE refused: %s", why)
+                result = mavlink.MAV_RESULT_UNSUPPORTED
         else:
             result = mavlink.MAV_RESULT_UNSUPPORTED
         ack = wire.encode_command_ack(m.command, result, m.get_srcSystem(), m.get_srcComponent())

@@ -149,6 +149,9 @@ class MavlinkPilot:
     def notify(self, severity: int, text: str) -> None:
         self._notes.put((severity, text))
 
+    def take_injections(self) -> list[tuple[int, int, int]]:
+        return self.vehicle.commander.take_injections()
+
     def step(self, t: float, samples: list) -> np.ndarray:
         module = self.vehicle.module
         while not self._notes.empty():

@@ -20,6 +20,9 @@ connection or the same one) is a new flight: the pilot builds its flight afresh 
 estimator and flight stack reset), so the first reply to the new simulator is the disarmed
 zeros; the console, the ULog and the GCS are told ("simulator restarted: new flight").
 
+A failure injection the pilot accepted (MAV_CMD_INJECT_FAILURE, ``Pilot.take_injections``) is
+relayed to the simulator as the same COMMAND_LONG 420, just before the step's reply, and logged.
+
 A STATUSTEXT from the simulator (a crash, a physics fault) goes to the console, into the ULog
 as a logged message, and to the GCS as "SIM: <text>".
 """
@@ -39,7 +42,7 @@ from autopilot.commander.modes import Mode
 from autopilot.flight.stack import FlightStack
 from autopilot.flight.state_estimate import TruthStateSource
 from autopilot.logger.flight_log import AutopilotLog
-from coax_link import wire
+from coax_link import failures, wire
 from coax_model.frames import Home
 from coax_model.samples import ServoSample
 from coax_sim.scenarios import ScenarioDriver
@@ -67,6 +70,11 @@ class Pilot(Protocol):
     def notify(self, severity: int, text: str) -> None:
         """A message (MAV_SEVERITY_*) for the ground station, if there is one."""
 
+    def take_injections(self) -> list[tuple[int, int, int]]:
+        """The failures (FAILURE_UNIT, FAILURE_TYPE, instance) accepted since the last call, for
+        the simulator to apply (the client relays each as COMMAND_LONG INJECT_FAILURE; an
+        in-process runner may call ``SimulatorCore.inject`` with them)."""
+
     @property
     def done(self) -> bool:
         """The flight is over (the client may stop)."""
@@ -92,6 +100,9 @@ class ScenarioPilot:
 
     def notify(self, severity: int, text: str) -> None:
         """No ground station: the client's console and log have it."""
+
+    def take_injections(self) -> list[tuple[int, int, int]]:
+        return []  # scripts schedule their failures on the simulator side (``--fault``)
 
     def step(self, t: float, samples: list) -> np.ndarray:
         if self.driver is not None:
@@ -247,6 +258,21 @@ class HilClient:
                  "new flight: disarmed, estimator and flight stack reset", file=sys.stderr)
         self._tell(t, M.MAV_SEVERITY_WARNING, RESTARTED)
 
+    def _relay(self, t: float, injections: list[tuple[int, int, int]]) -> bytes:
+        """The accepted failures as COMMAND_LONG INJECT_FAILURE to the simulator, sent before this
+        step's reply so that the simulator applies them from its next step; each logged (console,
+        ULog)."""
+        if not injections:
+            return b""
+        out = b""
+        for unit, type_, instance in injections:
+            out += wire.pack(self.mav, wire.encode_inject_failure(unit, type_, instance))
+            text = f"failure injected: {failures.describe(unit, type_, instance)}"
+            self.say(f"autopilot: {text} at t = {t:.3f} s: relayed to the simulator", file=sys.stderr)
+            if self.log is not None and self.log.ulog is not None:
+                self.log.ulog.text(t, M.MAV_SEVERITY_WARNING, text)
+        return out
+
     def _step(self, sock: socket.socket, t_usec: int, samples: list) -> None:
         t = t_usec / 1e6
         if t_usec == self.last_usec:  # the held step again after a reconnection: answer, don't re-handle
@@ -273,7 +299,8 @@ class HilClient:
         armed = stack.arming.armed
         if truth is not None:
             truth.torques = cmd[:2].copy()
-        sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
+        relay = self._relay(t, self.pilot.take_injections())
+        sock.sendall(relay + wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
         if self.log is not None:
             self.log.record(t, stack, cmd, self.pilot.mode)
         self.steps += 1

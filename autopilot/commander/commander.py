@@ -31,6 +31,7 @@ from autopilot.navigator.loiter import Reposition
 from autopilot.navigator.mission_item import MissionItemInt
 from autopilot.navigator.navigator import Navigator
 from autopilot.navigator.orbit import Orbit
+from coax_link import failures
 from coax_model.frames import Home
 
 M = mavlink
@@ -40,6 +41,8 @@ ORBIT_MIN_RADIUS_M = 0.1
 # the modes that fly on the position estimate (Land descends where the estimate is: the failsafe)
 POSITION_MODES = frozenset({Mode.POSITION, Mode.TAKEOFF, Mode.HOLD, Mode.MISSION, Mode.RETURN, Mode.OFFBOARD})
 NO_POSITION = "no valid global position"
+FAILURE_DISABLED = "Failure injection disabled (SYS_FAILURE_EN = 0)"
+Injection = tuple[int, int, int]  # (FAILURE_UNIT, FAILURE_TYPE, instance)
 
 
 class Commander:
@@ -54,6 +57,7 @@ class Commander:
         self._was_armed = False
         self._on_ground_since: float | None = None  # Land / Return armed on the ground: since when (s)
         self._position = PositionCheck()
+        self._injections: list[Injection] = []  # accepted, not yet relayed to the simulator
 
     @property
     def config(self) -> CommanderConfig:
@@ -202,6 +206,25 @@ class Commander:
             h = nav.home
             nav.home = Home(keep(lat_deg, h.lat_deg), keep(lon_deg, h.lon_deg), keep(alt_amsl_m, h.alt_m))
         return M.MAV_RESULT_ACCEPTED, ""
+
+    def inject_failure(self, unit: int, type_: int, instance: int) -> Result:
+        """INJECT_FAILURE: denied unless SYS_FAILURE_EN = 1; a failure the simulator does not apply
+        (``coax_link.failures.check``) is UNSUPPORTED with the reason (never accepted and
+        ignored, as PX4 does); else accepted, told ("Failure injected: gps off") and queued for
+        the simulator (``take_injections``): the failure acts where the hardware is."""
+        if not self.config.failure_injection:
+            return M.MAV_RESULT_DENIED, FAILURE_DISABLED
+        why = failures.check(unit, type_, instance)
+        if why is not None:
+            return M.MAV_RESULT_UNSUPPORTED, why
+        self._injections.append((unit, type_, instance))
+        self._events.say(f"Failure injected: {failures.describe(unit, type_, instance)}", M.MAV_SEVERITY_WARNING)
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def take_injections(self) -> list[Injection]:
+        """The failures accepted since the last call, in order, for the simulator to apply."""
+        out, self._injections = self._injections, []
+        return out
 
     def set_mission(self, items: Sequence[MissionItemInt]) -> None:
         """An accepted mission upload (``Navigator.set_mission``); an empty one leaves Mission for Hold."""

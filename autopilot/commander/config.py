@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from autopilot.parameters import param
 
-COMMANDER, MPC = "Commander", "Multicopter Position Control"  # QGroundControl's groups, as PX4's
+COMMANDER, MPC, SYSTEM = "Commander", "Multicopter Position Control", "System"  # QGroundControl's groups, as PX4's
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,9 @@ class CommanderConfig:
     pos_fs_eph_m: float = param("COM_POS_FS_EPH", 5.0, -1.0, 400.0, "m",
                                 "horizontal position accuracy a valid global position needs (-1: any); "
                                 "lost again beyond 2.5 times it", group=COMMANDER)
+    failure_injection: bool = param("SYS_FAILURE_EN", False, 0, 1, "",
+                                    "allow MAV_CMD_INJECT_FAILURE (relayed to the simulator; 0: denied)",
+                                    group=SYSTEM)
     # land detector: within landed_height_m of the resting height and slower than landed_speed
     landed_height_m: float = 0.03
     landed_speed: float = 0.05

@@ -84,6 +84,16 @@ def _change_speed(v: Commander, t: float, p: list[float]) -> Result:
     return v.navigator.change_speed(p[1])
 
 
+def _whole(x: float, default: int) -> int:
+    """A whole-number parameter sent as a float (NaN: unset)."""
+    return int(round(x)) if math.isfinite(x) else default
+
+
+def _inject_failure(v: Commander, t: float, p: list[float]) -> Result:
+    """INJECT_FAILURE: p1 FAILURE_UNIT, p2 FAILURE_TYPE, p3 instance (0 = all; unset: 0)."""
+    return v.inject_failure(_whole(p[0], -1), _whole(p[1], -1), _whole(p[2], 0))
+
+
 HANDLERS: dict[int, Callable[[Commander, float, list[float]], Result]] = {
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm,
     M.MAV_CMD_NAV_TAKEOFF: lambda v, t, p: v.takeoff(t, p[6]),
@@ -95,6 +105,7 @@ HANDLERS: dict[int, Callable[[Commander, float, list[float]], Result]] = {
     M.MAV_CMD_DO_ORBIT: _orbit,
     M.MAV_CMD_DO_CHANGE_SPEED: _change_speed,
     M.MAV_CMD_DO_SET_HOME: _set_home,
+    M.MAV_CMD_INJECT_FAILURE: _inject_failure,
 }
 
 

@@ -393,3 +393,37 @@ def test_a_truth_log_that_cannot_be_written_is_told_to_the_autopilot_once_and_th
     assert disk.failed_writes == 1  # warned and stopped at the first failure; later rows dropped
     assert texts == [(wire.mavlink.MAV_SEVERITY_WARNING, "Log sim_truth.bin stopped: No space left on device")]
     assert srv.stats["steps"] >= 299  # the last reply may come after the stop
+
+
+def test_inject_failure_on_the_link_is_applied_at_the_next_step_and_logged(caplog):
+    """COMMAND_LONG INJECT_FAILURE (420) from the autopilot, sent with a step's reply: ACKed,
+    applied from the next step (no HIL_GPS after it), a log line and a truth-log event; a failure
+    the simulator does not apply is ACKed UNSUPPORTED and changes nothing."""
+    caplog.set_level(logging.INFO, logger="coax_sitl.hil_server")
+    M = wire.mavlink
+    with served(log=True) as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        gps_before, gps_after, acks = 0, 0, []
+        for k in range(200):
+            msgs = peer.step()
+            acks += [m for m in msgs if m.get_type() == "COMMAND_ACK"]
+            n_gps = types(msgs).count("HIL_GPS")
+            if k <= 100:
+                gps_before += n_gps
+            else:
+                gps_after += n_gps
+            if k == 50:
+                peer.send(wire.encode_inject_failure(M.FAILURE_UNIT_SENSOR_AIRSPEED, M.FAILURE_TYPE_OFF, 0))
+            if k == 100:
+                peer.send(wire.encode_inject_failure(M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OFF, 0))
+                t_inject = (msgs[-1].time_usec + srv.core.period_us) / 1e6  # applied at the next step
+            peer.reply(msgs[-1].time_usec)
+        peer.close()
+        rows = truth_rows(srv)
+    assert gps_before == 3 and gps_after == 0  # fixes at 0.2, 0.3, 0.4 s; none from 0.404 s to 0.8 s
+    assert [(a.command, a.result) for a in acks] == [(420, M.MAV_RESULT_UNSUPPORTED), (420, M.MAV_RESULT_ACCEPTED)]
+    assert srv.core.failures.active() == ["SENSOR_GPS OFF"]
+    text = f"failure injected: gps off at t = {t_inject:.3f} s"
+    assert text in caplog.text and "INJECT_FAILURE refused: SENSOR_AIRSPEED" in caplog.text
+    assert [(round(t, 6), e) for t, e in rows.events] == [(t_inject, text)]

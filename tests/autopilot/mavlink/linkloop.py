@@ -2,7 +2,8 @@
 pymavlink packs, the vehicle's parser parses and back), the plant is SimulatorCore. The vehicle
 flies on the true state (no sensors; its battery samples go to the module as over the simulator
 link) or, with ``estimator="ekf"``, on its EKF fed the simulated sensors as quantised for the
-wire. Sim time only."""
+wire. Sim time only. An accepted MAV_CMD_INJECT_FAILURE reaches the core as over the simulator
+link: applied from the next step."""
 from __future__ import annotations
 
 import numpy as np
@@ -55,6 +56,8 @@ class LinkLoop:
         self.module.update(t, cmd)
         core.apply(cmd, self.vehicle.armed)
         core.advance()
+        for failure in self.vehicle.take_injections():  # the relay, without sockets: from the next step
+            assert core.inject(*failure) is None
         self._collect()
 
     def run(self, seconds: float, until=None) -> bool:

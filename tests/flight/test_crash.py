@@ -45,17 +45,13 @@ def test_a_forced_disarm_at_4_m_is_a_crash_both_processes_survive(tmp_path):
     logs it and passes it on to the GCS; both keep running (the vehicle lies on the ground)."""
     from pymavlink import mavutil
 
-    from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT
     from coax_sim.launcher import Pair
-    from tests.flight.test_gcs_clients import command, recv
+    from tests.flight.test_gcs_clients import command, gcs_link, recv
 
     M = mavutil.mavlink
     instance = 41
     with Pair(tmp_path / "sitl", instance=instance, speed_factor=10.0, params_file=tmp_path / "params.json") as pair:
-        conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + instance}", source_system=255,
-                                          source_component=190)
-        conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        conn.target_system = recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1).get_srcSystem()
+        conn = gcs_link(instance)
         recv(conn, "SYS_STATUS", timeout=60,
              cond=lambda m: m.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK)
         target_amsl = recv(conn, "GLOBAL_POSITION_INT").alt / 1000 + 4.0

@@ -37,6 +37,16 @@ def recv(conn, kind, timeout=10.0, cond=lambda m: True):
     raise AssertionError(f"no {kind} within {timeout} s")
 
 
+def gcs_link(instance: int):
+    """A ground station on the vehicle's GCS link (sysid 255, as QGC): it speaks first, as QGC
+    does on a manual link; target_system is the vehicle's, from its first HEARTBEAT."""
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + instance}", source_system=255,
+                                      source_component=190)
+    conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+    conn.target_system = recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1).get_srcSystem()
+    return conn
+
+
 def command(conn, cmd, *p):
     conn.mav.command_long_send(conn.target_system, 1, cmd, 0, *(list(p) + [NAN] * (7 - len(p))))
     return recv(conn, "COMMAND_ACK", cond=lambda m: m.command == cmd)

@@ -3,13 +3,12 @@ the vehicle has no valid global position, and a takeoff from a GCS is refused wi
 (the STATUSTEXT), as is arming, and the preflight bit stays clear; nothing flies."""
 import json
 import math
-import time
 
 import pytest
 from pymavlink import mavutil
 
-from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT
 from coax_sim.launcher import Pair
+from tests.flight.test_gcs_clients import gcs_link, recv
 
 pytestmark = pytest.mark.slow  # starts the SITL processes
 
@@ -18,25 +17,13 @@ INSTANCE = 33  # away from the other process tests' instances
 NAN = math.nan
 
 
-def recv(conn, kind, cond=lambda m: True, timeout=20.0):
-    """The next message of a type that meets cond within timeout wall seconds (a backstop)."""
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        m = conn.recv_match(type=kind, blocking=True, timeout=0.5)
-        if m is not None and cond(m):
-            return m
-    raise AssertionError(f"no {kind} within {timeout} s")
-
-
 def test_takeoff_without_gps_aiding_is_refused_with_the_reason(tmp_path):
     params = tmp_path / "params.json"
     params.write_text(json.dumps({"COAX_EKF_GPS": 0}))
     with Pair(tmp_path / "sitl", instance=INSTANCE, speed_factor=5.0, params_file=params):
-        conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + INSTANCE}", source_system=255,
-                                          source_component=190)
-        conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        sysid = recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1).get_srcSystem()
-        recv(conn, "ATTITUDE", cond=lambda m: m.time_boot_ms > 4000)  # sim time: the EKF has aligned
+        conn = gcs_link(INSTANCE)
+        sysid = conn.target_system
+        recv(conn, "ATTITUDE", timeout=20.0, cond=lambda m: m.time_boot_ms > 4000)  # sim time: the EKF has aligned
         refused = {M.MAV_CMD_NAV_TAKEOFF: ([NAN], "Takeoff denied: no valid global position"),
                    M.MAV_CMD_COMPONENT_ARM_DISARM: ([1.0], "Arming denied: no valid global position")}
         for cmd, (p, why) in refused.items():

@@ -14,13 +14,12 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.app.hil_client import RESTARTED
-from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT
 from coax_cli.instance import RUNTIME_ENV
 from coax_model.airframe import load_airframe
 from coax_sim.launcher import SIM_READY, Pair
 from coax_sim.split import _stop
 from sitl.truth_log import TRUTH_FILE, read_truth
-from tests.flight.test_gcs_clients import command, recv
+from tests.flight.test_gcs_clients import command, gcs_link, recv
 
 pytestmark = pytest.mark.slow  # starts the SITL processes
 
@@ -43,10 +42,7 @@ def test_a_restarted_simulator_is_a_new_disarmed_flight(tmp_path, monkeypatch):
     second = tmp_path / "second"
     with Pair(tmp_path / "first", instance=INSTANCE, speed_factor=SPEED, params_file=tmp_path / "params.json") as pair:
         old_sim, autopilot = pair.procs
-        conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + INSTANCE}", source_system=255,
-                                          source_component=190)
-        conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        conn.target_system = recv(conn, "HEARTBEAT", cond=from_autopilot).get_srcSystem()
+        conn = gcs_link(INSTANCE)
         recv(conn, "SYS_STATUS", timeout=60,
              cond=lambda m: m.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK)
         assert command(conn, M.MAV_CMD_NAV_TAKEOFF, NAN, 0, 0, NAN, NAN, NAN, NAN).result == M.MAV_RESULT_ACCEPTED

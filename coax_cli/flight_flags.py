@@ -22,7 +22,20 @@ CONTROLLER_FLAGS = ConfigFlags(ControllerConfig, {f: _CONTROLLER[f] for f in ("f
 # What a design study varies (coax-autopilot gains).
 DESIGN_FLAGS = ConfigFlags(ControllerConfig, {f: _CONTROLLER[f] for f in ("rate_hz", "delay_samples", "integral",
                                                                          "rotor_lag")})
-SCENARIO_FLAGS = ConfigFlags.every(ScenarioParams, Flag("scenario parameter (default %(default)s)"))
+SCENARIO_FLAGS = ConfigFlags(ScenarioParams, {name: Flag(f"{text} (default %(default)s)") for name, text in {
+    "height": "m above the ground: the takeoff, the hover, the helix's start, the square's altitude",
+    "climb_speed": "m/s of the takeoff climb (every scenario)",
+    "hover_time": "s held after the takeoff (hover only)",
+    "radius": "m (helix only)",
+    "period": "s per turn (helix only)",
+    "climb_rate": "m/s (helix only)",
+    "t_start": "s: the path starts (helix, square)",
+    "t_end": "s: the circle ends (helix only)",
+    "side": "m (square only)",
+    "speed": "m/s along the sides (square only)",
+    "settle": "s after reaching the height before the tracking counts (takeoff, hover)",
+    "yaw": "rad: the heading of the whole flight (paper frame: 0 = body x east)",
+}.items()})
 
 
 def add_estimator_flag(parser: argparse.ArgumentParser, default: str) -> None:

@@ -6,6 +6,7 @@ process both use it (until missions arrive from a ground station).
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -36,6 +37,19 @@ class ScenarioParams:
     speed: float = 0.5  # square, m/s
     settle: float = 5.0  # takeoff/hover: tracking counts this long after reaching the height, s
     yaw: float = 0.0  # heading of the whole flight, rad (paper frame: 0 = body x east)
+
+    def __post_init__(self) -> None:
+        """Every value finite; lengths, speeds and the period positive; times and the helix's
+        climb rate not negative (ValueError naming the field: bad input, said in one line)."""
+        for name, value in vars(self).items():
+            positive, not_negative = name in _POSITIVE, name in _NOT_NEGATIVE
+            if not math.isfinite(value) or (positive and value <= 0.0) or (not_negative and value < 0.0):
+                need = "> 0" if positive else ">= 0" if not_negative else "a finite number"
+                raise ValueError(f"scenario parameter {name} = {value!r}: must be {need}")
+
+
+_POSITIVE = frozenset({"height", "climb_speed", "radius", "period", "side", "speed"})
+_NOT_NEGATIVE = frozenset({"hover_time", "climb_rate", "t_start", "t_end", "settle"})
 
 
 @dataclass(frozen=True)

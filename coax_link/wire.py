@@ -230,11 +230,19 @@ def _hil_sensor_fields(imu: ImuSample, mag: MagSample | None, baro: BaroSample |
     """HIL_SENSOR id 0 for one sensor tick: accel (m/s^2, specific force) and gyro (rad/s) in
     body FRD; mag (gauss, FRD) and baro (abs_pressure hPa, pressure_alt m, temperature degC)
     only when given, with their whole fields_updated groups (ACCEL 7 | GYRO 56, MAG 448,
-    BARO 6656). Fields of sensors not updated are 0. All samples must share the tick's time.
+    BARO 6656). An accel or gyro vector with a NaN is not updated in this tick (a failed
+    sensor, ``sitl.failures.NOT_UPDATED``): its group's bits are cleared. Fields of sensors not
+    updated are 0. All samples must share the tick's time.
     """
     usec = time_usec(imu.t)
-    fields = FIELDS_ACCEL | FIELDS_GYRO
-    v = imu.accel_frd.tolist() + imu.gyro_frd.tolist()
+    fields = 0
+    v: list[float] = []
+    for vec, group in ((imu.accel_frd, FIELDS_ACCEL), (imu.gyro_frd, FIELDS_GYRO)):
+        if _updated(vec):
+            v += vec.tolist()
+            fields |= group
+        else:
+            v += (0.0, 0.0, 0.0)
     if mag is not None:
         if time_usec(mag.t) != usec:
             raise ValueError(f"mag sample at t = {mag.t} s in the HIL_SENSOR of t = {imu.t} s")
@@ -249,19 +257,28 @@ def _hil_sensor_fields(imu: ImuSample, mag: MagSample | None, baro: BaroSample |
         fields |= FIELDS_BARO
     else:
         v += (0.0, 0.0, 0.0)
-    v = _f32s(_F32x12, *v)
-    return (usec, *v[:10], 0.0, v[10], v[11], fields, 0)
+    f = _f32s(_F32x12, *v)
+    return (usec, *f[:10], 0.0, f[10], f[11], fields, 0)
+
+
+def _updated(vec: np.ndarray) -> bool:
+    """An IMU vector carries a value (no NaN: NaN is "not updated in this tick")."""
+    return not np.isnan(vec).any()
+
+
+_NOT_UPDATED = np.full(3, math.nan)  # (3,) an IMU vector not updated
 
 
 def decode_hil_sensor(msg: Message) -> list:
     """The samples of one HIL_SENSOR in SensorSuite order: ImuSample, then BaroSample and
-    MagSample if their whole groups are set (a partial group is ignored, as PX4 does)."""
+    MagSample if their whole groups are set (a partial group is ignored, as PX4 does). The
+    ImuSample is always there (HIL_SENSOR id 0 is the sensor clock); its accel or gyro is NaN
+    when that group is not (wholly) set."""
     t = _t(msg.time_usec)
     f = msg.fields_updated
-    out: list = []
-    if f & FIELDS_ACCEL == FIELDS_ACCEL and f & FIELDS_GYRO == FIELDS_GYRO:
-        out.append(ImuSample(t, np.array([msg.xacc, msg.yacc, msg.zacc]),
-                             np.array([msg.xgyro, msg.ygyro, msg.zgyro])))
+    accel = np.array([msg.xacc, msg.yacc, msg.zacc]) if f & FIELDS_ACCEL == FIELDS_ACCEL else _NOT_UPDATED.copy()
+    gyro = np.array([msg.xgyro, msg.ygyro, msg.zgyro]) if f & FIELDS_GYRO == FIELDS_GYRO else _NOT_UPDATED.copy()
+    out: list = [ImuSample(t, accel, gyro)]
     if f & FIELDS_BARO == FIELDS_BARO:
         out.append(BaroSample(t, msg.abs_pressure * 100.0, msg.temperature, msg.pressure_alt))
     if f & FIELDS_MAG == FIELDS_MAG:
@@ -270,7 +287,12 @@ def decode_hil_sensor(msg: Message) -> list:
 
 
 def quantize_imu(s: ImuSample) -> ImuSample:
-    return ImuSample(_t(time_usec(s.t)), _f32_array(s.accel_frd), _f32_array(s.gyro_frd))
+    """An IMU vector with a NaN arrives as all NaN (its group not updated)."""
+    return ImuSample(_t(time_usec(s.t)), _quantize_imu_vector(s.accel_frd), _quantize_imu_vector(s.gyro_frd))
+
+
+def _quantize_imu_vector(vec: np.ndarray) -> np.ndarray:
+    return _f32_array(vec) if _updated(vec) else _NOT_UPDATED.copy()
 
 
 def quantize_mag(s: MagSample) -> MagSample:

@@ -15,13 +15,17 @@ from coax_cli.instance import check_free
 from coax_cli.logdir import check_log_dir
 from coax_model.airframe import load_airframe
 from coax_model.airframes.presets import PRESETS
-from coax_sim.metrics import goal_report
+from coax_sim.metrics import fault_summary, goal_report
 from coax_sim.runner import fly
 from coax_sim.scenarios import SCENARIOS
 from coax_sim.split import fly_split
 from sitl.cli import PROG as SIMULATOR
+from sitl.cli import add_fault_flag, fault_argv, fault_flags
 
 INSTANCE_USERS = (SIMULATOR, AUTOPILOT)  # the processes a run starts: each claims the instance
+FLY_FAULT_NOTE = ("Split mode passes them to coax-sitl; in process (the default) there is no commander, "
+                  "so its failsafes act only in split mode: the flight stack's guarded fallback and the "
+                  "EKF's checks act in both")
 
 
 def _add_fly(sub) -> None:
@@ -53,11 +57,13 @@ def _add_fly(sub) -> None:
                         "it through MAVSDK (uploads a mission, arms, starts it) and the flight is judged from "
                         "ground truth against the script's path")
     p.add_argument("--cpu", type=int, help="split: pin both processes to this CPU")
+    add_fault_flag(p, FLY_FAULT_NOTE)
     SCENARIO_FLAGS.add_to(p)
     p.set_defaults(func=_fly)
 
 
 def _fly(args: argparse.Namespace) -> int:
+    faults = fault_flags(args.fault)
     if args.mode == "split":  # the two processes it starts must find their instance free
         check_free(args.instance, *INSTANCE_USERS)
     plant_af = load_airframe(args.airframe)
@@ -83,7 +89,7 @@ def _fly(args: argparse.Namespace) -> int:
         from coax_sim.via_mavsdk import fly_via_mavsdk
         m, _ = fly_via_mavsdk(args.scenario, out_dir=out, params=params, instance=args.instance,
                            speed_factor=10.0 if args.speed_factor is None else args.speed_factor, seed=args.seed,
-                           airframe=args.airframe, estimator=args.estimator)
+                           airframe=args.airframe, estimator=args.estimator, faults=faults)
         print(f"done: script exit {m['script_exit_code']}; sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.1f} s "
               f"(rtf {m['rtf']:.1f}x); path error rms {m['path_rms_m'] * 1e3:.1f} mm, "
               f"max {m['path_max_m'] * 1e3:.1f} mm; "
@@ -99,11 +105,11 @@ def _fly(args: argparse.Namespace) -> int:
                            autopilot_airframe_path=args.autopilot_airframe, estimator=args.estimator,
                            sensor_preset=args.sensor_preset, seed=args.seed, instance=args.instance,
                            speed_factor=args.speed_factor or 0.0, controller=ctl, cpu=args.cpu,
-                           progress=print)
+                           progress=print, faults=faults)
     else:
         result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
                      controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,
-                     seed=args.seed, progress=print)
+                     seed=args.seed, progress=print, faults=faults)
     result.data.save(out / "flight.npz")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     m = result.metrics
@@ -112,6 +118,8 @@ def _fly(args: argparse.Namespace) -> int:
                f"attitude rms {m['rms_att_err_deg']:.3f} deg")
     print(f"done: sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s (rtf {m['rtf']:.0f}x); {tracked}; "
           f"servo saturation {m['servo_sat_fraction']:.3f}")
+    if faults:
+        print(f"faults: {fault_summary(m['faults'])}")
     from autopilot.logger.flight_ulog import write_flight
     write_flight(result.data, out / "flight.ulg", param_values(ctl),
                  {"scenario": args.scenario, "seed": args.seed, "estimator": args.estimator,
@@ -141,6 +149,7 @@ def _add_run(sub) -> None:
     p.add_argument("--sensor-preset", choices=tuple(PRESETS), default="paper")
     p.add_argument("--log-dir", metavar="DIR", help="where both processes log (default runs/sitl-<instance>)")
     p.add_argument("--gcs-host", default="127.0.0.1", help="address the GCS/API links bind to (0.0.0.0: all)")
+    add_fault_flag(p, "Passed on to coax-sitl")
     p.set_defaults(func=_run)
 
 
@@ -150,6 +159,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from coax_sim.launcher import Pair
 
+    faults = fault_flags(args.fault)
     check_free(args.instance, *INSTANCE_USERS)
     out = check_log_dir(args.log_dir or f"runs/sitl-{args.instance}")
     stop = []
@@ -157,7 +167,7 @@ def _run(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: stop.append(1))
     with Pair(out, instance=args.instance, speed_factor=args.speed_factor, seed=args.seed, airframe=args.airframe,
               autopilot_airframe=args.autopilot_airframe, sensor_preset=args.sensor_preset,
-              gcs_host=args.gcs_host) as pair:
+              gcs_host=args.gcs_host, sim_args=tuple(fault_argv(faults))) as pair:
         print(f"coax-sitl vehicle {args.instance + 1} running (speed factor {args.speed_factor:g}; logs in {out})")
         print(f"  QGroundControl: automatic on {pair.gcs_url}")
         print(f"  MAVSDK:         {pair.mavsdk_url}")

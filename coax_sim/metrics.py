@@ -1,20 +1,24 @@
 """Metrics of a flight (a ``runner.FlightData``, or a flight read back from its log): tracking of
 the TRUE position against the reference, estimation errors of EKF flights, whether the scenario
-reached its goal (``goal_metrics``), and the run summary every flight mode writes
-(``run_metrics``). Paper frames (W z-up), SI units; angles in deg."""
+reached its goal (``goal_metrics``), the scheduled faults (``fault_metrics``), and the run
+summary every flight mode writes (``run_metrics``). Paper frames (W z-up), SI units; angles in deg."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from autopilot.commander.arming import Phase
+from coax_link.failures import describe
 from coax_model.airframe import Airframe
 from coax_sim.scenarios import GOALS
+from sitl.fault_schedule import Fault
 
 GOAL_RADIUS_M = 0.25  # a goal's tolerance on the true state, m (docs/control.md, "Goals")
 GOAL_GPS_SIGMAS = 3.0  # an EKF flight's tolerance grows by this many times its GPS error (RMS)
+TICK_TOL_S = 1e-9  # a fault at T is applied at the first step at or after T - this (SimulatorCore.sensor_step)
 
 
 def attitude_error_deg(euler_true: np.ndarray, euler_ref: np.ndarray) -> np.ndarray:
@@ -122,14 +126,32 @@ def goal_report(metrics: dict) -> str:
     return "; ".join(failure(name) for name in metrics["goal_failures"])
 
 
+def fault_metrics(t: np.ndarray, faults: Sequence[Fault]) -> list[dict]:
+    """Per scheduled fault: what ("gps off", as the logs name it), its time T (s) and the step
+    (s) it was applied at: the first logged step at or after T (None: the flight ended before)."""
+    out = []
+    for f in faults:
+        k = int(np.searchsorted(t, f.t - TICK_TOL_S))
+        out.append({"failure": describe(f.unit, f.type_, f.instance), "t_s": f.t,
+                    "applied_t_s": float(t[k]) if k < len(t) else None})
+    return out
+
+
+def fault_summary(faults: list[dict]) -> str:
+    """The ``faults`` of run_metrics in one line: "gps off at 20.000 s, baro wrong (t = 90 s: not reached)"."""
+    return ", ".join(f"{f['failure']} at {f['applied_t_s']:.3f} s" if f["applied_t_s"] is not None else
+                     f"{f['failure']} (t = {f['t_s']:g} s: not reached)" for f in faults)
+
+
 def run_metrics(data: Any, airframe: Airframe, *, scenario: str, seed: int, estimator: str, feedforward: bool,
                 dt: float, wall_time_s: float, sensor_preset: str, mode: str | None = None,
-                crash: str | None = None) -> dict:
+                crash: str | None = None, faults: Sequence[Fault] = ()) -> dict:
     """The summary of one run (metrics.json): what was flown, its sim and wall time, the
     tracking metrics against the plant's airframe, for EKF flights the sensor preset and the
     estimation metrics, and last whether it reached its goal (``goal_metrics``). dt: the
     controller period (s), the last row's length; mode: set for a split flight; crash: the
-    crash event's text if the vehicle crashed."""
+    crash event's text if the vehicle crashed; faults: the scheduled ones, as the key "faults"
+    (``fault_metrics``; absent without faults)."""
     sim_time = data.t[-1] + dt
     out: dict[str, Any] = {"scenario": scenario, "seed": seed, "estimator": estimator}
     if mode is not None:
@@ -140,5 +162,7 @@ def run_metrics(data: Any, airframe: Airframe, *, scenario: str, seed: int, esti
     if estimator == "ekf":
         out["sensor_preset"] = sensor_preset
         out.update(estimation_metrics(data))
+    if faults:
+        out["faults"] = fault_metrics(data.t, faults)
     out.update(goal_metrics(data, scenario, out["landed_and_disarmed"], out.get("gps_rms_horiz_err_m"), crash))
     return out

@@ -2,12 +2,14 @@
 
 Per controller period (1 / rate, 4 ms by default): the flight stack reads the state, returns a
 command, and the plant integrates its 1 kHz physics substeps with that command held. A crash or a
-plant fault (``sitl.core``) ends the flight there, with its text in the result.
+plant fault (``sitl.core``) ends the flight there, with its text in the result. Scheduled faults
+(``sitl.fault_schedule``) are the core's (``SimulatorCore.schedule``); there is no commander here,
+so only the flight stack (its guarded fallback, the EKF's checks) answers them.
 """
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,6 +23,7 @@ from coax_model.airframe import Airframe
 from coax_sim.metrics import run_metrics
 from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 from sitl.core import SimulatorCore, crash_text, fault_text
+from sitl.fault_schedule import Fault
 
 # sim s after the script's land command before an in-process flight gives up waiting for the
 # disarm (the flight ends at the disarm; an EKF helix lands from its top in about 21 s)
@@ -57,7 +60,8 @@ class FlightResult:
     metrics: dict = field(default_factory=dict)
     crash: str | None = None  # "crash at t = ..., impact ... m/s (part)" if the vehicle crashed
     fault: str | None = None  # "physics stopped: <the plant's fault>" if the plant faulted
-    events: list[tuple[float, int, str]] = field(default_factory=list)  # the simulator's (t s, MAV_SEVERITY, text)
+    # the simulator's (t s, MAV_SEVERITY, text): failures applied, the crash, the fault
+    events: list[tuple[float, int, str]] = field(default_factory=list)
 
 
 def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airframe: Airframe,
@@ -65,17 +69,18 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         estimator: str = "truth", sensor_preset: str = "paper", seed: int = 0,
         progress: Callable[[str], None] | None = None,
         progress_every_s: float = 10.0, max_time_s: float | None = None,
-        command_delay: int = 0) -> FlightResult:
+        command_delay: int = 0, faults: Sequence[Fault] = ()) -> FlightResult:
     """Fly a scenario in one process and return the flight data and metrics.
 
     ``command_delay`` (0 or 1 controller periods) makes the loop's latency real: the command
-    computed at step k acts during step k + 1.
+    computed at step k acts during step k + 1. ``faults`` are applied at their sim times.
     """
     if estimator not in ESTIMATORS:
         raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
     wall0 = time.perf_counter()
     ap_airframe = autopilot_airframe or plant_airframe
     core = SimulatorCore(plant_airframe, seed=seed, sensor_preset=sensor_preset, sensors=estimator == "ekf")
+    core.schedule(faults)
     plant = core.plant
     stack = FlightStack(ap_airframe, controller, estimator=estimator, home=core.home)
     log = SensorLog(core.home, core.sensor_config.gps.delay_s)
@@ -145,5 +150,5 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     crash = crash_text(plant.crash) if plant.crash is not None else None
     out = run_metrics(data, plant_airframe, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=dt, wall_time_s=time.perf_counter() - wall0,
-                      sensor_preset=sensor_preset, crash=crash)
+                      sensor_preset=sensor_preset, crash=crash, faults=faults)
     return FlightResult(data, out, crash, fault_text(plant.fault) if plant.fault is not None else None, events)

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,9 @@ from coax_model.airframe import load_airframe
 from coax_sim.metrics import run_metrics
 from coax_sim.runner import FlightData, FlightResult
 from coax_sim.scenarios import ScenarioParams, build_script, ground_position
+from sitl.cli import fault_argv
 from sitl.core import CRASH_PREFIX, FAULT_PREFIX
+from sitl.fault_schedule import Fault
 from sitl.truth_log import TRUTH_FILE, read_truth
 
 READY_TIMEOUT_S = 30.0
@@ -41,14 +44,15 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
               airframe_path: str | None = None, autopilot_airframe_path: str | None = None,
               estimator: str = "ekf", sensor_preset: str = "paper", seed: int = 0, instance: int = 0,
               speed_factor: float = 0.0, controller: ControllerConfig = ControllerConfig(),
-              cpu: int | None = None, timeout_s: float = 600.0, progress=None) -> FlightResult:
+              cpu: int | None = None, timeout_s: float = 600.0, progress=None,
+              faults: Sequence[Fault] = ()) -> FlightResult:
     """Run both processes for one scenario; returns the merged flight and its metrics. The
     autopilot gets ``params`` and ``controller`` as its flags (ValueError for a controller
-    setting no flag carries)."""
+    setting no flag carries), the simulator ``faults`` as its ``--fault`` flags."""
     out_dir.mkdir(parents=True, exist_ok=True)
     py = sys.executable
     sim_cmd = [py, "-m", "sitl.cli", "serve", "--instance", str(instance), "--speed-factor", str(speed_factor),
-               "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir)]
+               "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir), *fault_argv(faults)]
     ap_cmd = [py, "-m", "autopilot.app.cli", "run", "--instance", str(instance), "--scenario", scenario,
               "--estimator", estimator, "--log-dir", str(out_dir), *SCENARIO_FLAGS.argv(params),
               *CONTROLLER_FLAGS.argv(controller)]
@@ -103,16 +107,19 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
     fault = next((text for _, _, text in events if text.startswith(FAULT_PREFIX)), None)
     out = run_metrics(data, plant_af, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=data.t[1] - data.t[0],
-                      wall_time_s=wall, sensor_preset=sensor_preset, mode="split", crash=crash)
+                      wall_time_s=wall, sensor_preset=sensor_preset, mode="split", crash=crash, faults=faults)
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
     return FlightResult(data, out, crash, fault, events)
 
 
 def simulator_events(out_dir: Path) -> list[tuple[float, int, str]]:
     """The simulator's events in the run folder's truth log as ``FlightResult.events`` has them:
-    (t s, MAV_SEVERITY as the simulator sent it: CRITICAL for a crash, EMERGENCY for a fault)."""
+    (t s, MAV_SEVERITY as the simulator sent it: CRITICAL for a crash, EMERGENCY for a fault,
+    WARNING for a failure injected)."""
     def severity(text: str) -> int:
-        return mavlink.MAV_SEVERITY_EMERGENCY if text.startswith(FAULT_PREFIX) else mavlink.MAV_SEVERITY_CRITICAL
+        if text.startswith(FAULT_PREFIX):
+            return mavlink.MAV_SEVERITY_EMERGENCY
+        return mavlink.MAV_SEVERITY_CRITICAL if text.startswith(CRASH_PREFIX) else mavlink.MAV_SEVERITY_WARNING
     return [(t, severity(text), text) for t, text in read_truth(out_dir / TRUTH_FILE).events]
 
 

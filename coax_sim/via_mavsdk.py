@@ -12,6 +12,7 @@ import json
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +26,8 @@ from coax_sim.metrics import estimation_metrics, tracking_metrics
 from coax_sim.runner import FlightData
 from coax_sim.scenarios import ScenarioParams
 from coax_sim.split import merge_logs
+from sitl.cli import fault_argv
+from sitl.fault_schedule import Fault
 from sitl.truth_log import TRUTH_FILE, read_truth
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
@@ -152,8 +155,9 @@ def _run_script(cmd: list[str], log_path: Path, say) -> int:
 
 def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = ScenarioParams(), instance: int = 0,
                    speed_factor: float = 10.0, seed: int = 0, airframe: str | None = None,
-                   estimator: str = "ekf", say=print) -> tuple[dict, FlightData]:
-    """Start the pair, run the scenario's gcs_script against it, stop the pair, judge the flight
+                   estimator: str = "ekf", faults: Sequence[Fault] = (), say=print) -> tuple[dict, FlightData]:
+    """Start the pair (the simulator scheduling ``faults``), run the scenario's gcs_script
+    against it, stop the pair, judge the flight
     from ground truth against the script's path, and merge the two processes' logs (tracking
     window: from SETTLE_S after the takeoff until the landing starts). Writes DIR/metrics.json
     and DIR/flight.ulg; returns the metrics and the merged flight."""
@@ -162,7 +166,7 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
     argv = script_argv(scenario.replace("offboard_", ""), params)
     wall0 = time.perf_counter()
     with Pair(out_dir, instance=instance, speed_factor=speed_factor, seed=seed, airframe=airframe,
-              estimator=estimator, params_file=out_dir / "params.json") as pair:
+              estimator=estimator, params_file=out_dir / "params.json", sim_args=tuple(fault_argv(faults))) as pair:
         cmd = [sys.executable, "-m", f"gcs_scripts.{SCRIPTS[scenario]}", "--url", pair.mavsdk_url, *argv]
         say(f"flying {scenario} through MAVSDK: {' '.join(cmd[2:])}")
         code = _run_script(cmd, out_dir / "gcs_script.log", say)

@@ -2,7 +2,8 @@
 
 Without a subcommand (or with ``serve``) it runs the simulator: it listens on TCP
 4560+instance for one autopilot speaking PX4's simulator protocol (docs/protocol.md), in
-lockstep. ``open-loop`` integrates the plant under an input table.
+lockstep. ``open-loop`` integrates the plant under an input table. ``--fault`` schedules
+failures in sim time (``add_fault_flag``, shared with ``coax-sim fly`` and ``run``).
 """
 from __future__ import annotations
 
@@ -11,18 +12,22 @@ import contextlib
 import logging
 import signal
 import sys
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from coax_cli.command import InputError, run_command
 from coax_cli.flags import ConfigFlags, Flag
 from coax_cli.instance import check_instance, claim_instance
 from coax_cli.logdir import check_log_dir
-from coax_model.airframe import load_airframe
+from coax_link.failures import ACTUATOR_TYPES, BATTERY_TYPES, TYPES, UNITS, describe
+from coax_model.airframe import Airframe, load_airframe
+from sitl.fault_schedule import Fault, parse_faults
 from sitl.open_loop import OUTPUT_COLUMNS, open_loop
 from sitl.plant import PlantOptions
 from sitl.step_limit import check_step
 
 if TYPE_CHECKING:
+    from sitl.core import SimulatorCore
     from sitl.hil_server import HilServer
 
 PROG = "coax-sitl"
@@ -31,6 +36,37 @@ PORT_MAX = 65535
 PLANT_FLAGS = ConfigFlags(PlantOptions, {
     "ideal_actuators": Flag("no rotor lag, no saturation"), "ground": Flag("no ground contact"),
     "dt": Flag("integration step, s (default: the airframe's physics rate)")})
+
+
+_TYPE_NAMES = {v: k for k, v in TYPES.items()}
+FAULT_GRAMMAR = (
+    "a failure at sim time T s, t=T:UNIT:TYPE (repeatable), e.g. t=20:gps:off, t=35:servo1:stuck. "
+    f"UNIT: {', '.join(u for u in UNITS if u not in ('motor', 'servo'))}, motor1 / motor2 (upper / lower "
+    f"rotor), servo1 / servo2 (pitch / roll hinge), motor / servo (both); TYPE: {', '.join(TYPES)} "
+    f"(motors and servos: {', '.join(_TYPE_NAMES[t] for t in ACTUATOR_TYPES)}; battery: "
+    f"{', '.join(_TYPE_NAMES[t] for t in BATTERY_TYPES)}). Applied at the first sensor tick at or after T "
+    "and logged as a failure injected over MAVLink is (docs/failures.md)")
+
+
+def add_fault_flag(parser: argparse.ArgumentParser, note: str = "") -> None:
+    """``--fault SPEC`` (repeatable): the grammar as its help, then ``note``."""
+    parser.add_argument("--fault", action="append", default=[], metavar="t=T:UNIT:TYPE",
+                        help=FAULT_GRAMMAR + (f". {note}" if note else ""))
+
+
+def fault_flags(specs: Sequence[str]) -> list[Fault]:
+    """The ``--fault`` specs as Faults sorted by time; InputError (one line naming the spec and
+    what is allowed) for a bad one."""
+    try:
+        return parse_faults(specs)
+    except ValueError as e:
+        raise InputError(str(e)) from None
+
+
+def fault_argv(faults: Sequence[Fault]) -> list[str]:
+    """``--fault`` flags that schedule faults (exactly: the time as repr), for a coax-sitl command line."""
+    specs = (f"t={f.t!r}:{describe(f.unit, f.type_, f.instance).replace(' ', ':')}" for f in faults)
+    return [a for spec in specs for a in ("--fault", spec)]
 
 
 def _open_loop(args: argparse.Namespace) -> int:
@@ -52,16 +88,28 @@ def _open_loop(args: argparse.Namespace) -> int:
 
 
 def _serve(args: argparse.Namespace) -> int:
+    faults = fault_flags(args.fault)  # a bad spec: exit 2 before anything starts
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
                         format="coax-sitl: %(message)s", stream=sys.stderr)
     with _claim(args):
-        return _simulate(args)
+        return _simulate(args, faults)
 
 
-def _simulate(args: argparse.Namespace) -> int:
+def build_core(airframe: Airframe, args: argparse.Namespace, faults: Sequence[Fault]) -> SimulatorCore:
+    """The simulated vehicle serve flies: seed and sensor preset of ``args``, the faults scheduled
+    (``SimulatorCore.schedule``), each logged."""
+    from sitl.core import SimulatorCore
+
+    core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset)
+    core.schedule(faults)
+    for f in faults:
+        logging.info("scheduled: %s at t = %g s", describe(f.unit, f.type_, f.instance), f.t)
+    return core
+
+
+def _simulate(args: argparse.Namespace, faults: Sequence[Fault]) -> int:
     from pymavlink.dialects.v20 import common as mavlink
 
-    from sitl.core import SimulatorCore
     from sitl.hil_server import HilServer, pin_to_cpu, write_outputs
     from sitl.truth_log import TRUTH_FILE, TruthLog
 
@@ -70,7 +118,7 @@ def _simulate(args: argparse.Namespace) -> int:
         pin_to_cpu(args.cpu)
     airframe = load_airframe(args.airframe)
     _warm_up(airframe, args.sensor_preset)
-    core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset)
+    core = build_core(airframe, args, faults)
     check_step(core.plant)  # the airframe's physics.rate_hz against RK4's stability limit
     stopper = _StopOnSignal()
     previous = {sig: signal.signal(sig, stopper) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -160,6 +208,7 @@ def _add_serve_options(p: argparse.ArgumentParser) -> None:
                                                     "as it flies and DIR/sim_stats.json when it stops")
     p.add_argument("--cpu", type=int, metavar="N", help="pin the process to CPU N")
     p.add_argument("--quiet", action="store_true", help="log warnings only")
+    add_fault_flag(p)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -25,7 +25,8 @@ fast) changes nothing here: the physics goes on and the vehicle lies where it fe
 physics for good: the plant keeps its last finite state, and the clock, the sensors and the
 battery go on, the sensors seeing the vehicle at rest at its last pose (no velocity, rates or
 acceleration), so an autopilot in lockstep keeps its clock and its failsafes. ``take_events``
-returns each of the two once, as the line the simulator reports.
+returns each of the two once, as the line the simulator reports, after the scheduled failures
+applied since the last call (``injected_text``).
 
 Failures (``sitl.failures``, docs/failures.md): ``inject(unit, type, instance)`` now, or
 ``schedule(faults)`` at their sim times (applied at the start of the first tick at or after
@@ -41,6 +42,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from coax_link.failures import describe
 from coax_model.airframe import Airframe
 from coax_model.airframes.presets import sensor_config
 from coax_model.dynamics import hover_input
@@ -55,19 +57,25 @@ from sitl.sensors import SensorSuite, truth_from_plant
 
 @dataclass(frozen=True)
 class SimEvent:
-    """A crash or a fault of the simulated vehicle, as the simulator reports it (its log, a
-    STATUSTEXT to the autopilot, the truth log)."""
+    """A scheduled failure applied, a crash or a fault of the simulated vehicle, as the simulator
+    reports it (its log, a STATUSTEXT to the autopilot, the truth log)."""
     t: float  # sim time, s
-    severity: int  # MAV_SEVERITY_CRITICAL (crash) or MAV_SEVERITY_EMERGENCY (fault)
+    severity: int  # MAV_SEVERITY_CRITICAL (crash), MAV_SEVERITY_EMERGENCY (fault), MAV_SEVERITY_WARNING (failure)
     text: str
 
 
-CRASH_PREFIX, FAULT_PREFIX = "crash at t = ", "physics stopped: "  # how the two events' texts begin
+# how the events' texts begin
+CRASH_PREFIX, FAULT_PREFIX, INJECTED_PREFIX = "crash at t = ", "physics stopped: ", "failure injected: "
 
 
 def crash_text(crash: Crash) -> str:
     """E.g. "crash at t = 12.345 s, impact 6.1 m/s (rotor)"."""
     return f"{CRASH_PREFIX}{crash.t:.3f} s, impact {crash.impact_speed_mps:.1f} m/s ({crash.part})"
+
+
+def injected_text(unit: int, type_: int, instance: int, t: float) -> str:
+    """E.g. "failure injected: gps off at t = 20.000 s" (a failure applied at sim time t, s)."""
+    return f"{INJECTED_PREFIX}{describe(unit, type_, instance)} at t = {t:.3f} s"
 
 
 def fault_text(fault: str) -> str:
@@ -115,6 +123,7 @@ class SimulatorCore:
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(5,)))
         self.failures = Failures(rng, np.radians(imu.gyro_range_dps), imu.accel_range_g * 9.80665)
         self._faults: list[Fault] = []  # scheduled, not yet applied (sorted by t)
+        self._applied: list[SimEvent] = []  # scheduled failures applied, not yet returned by take_events()
 
     def inject(self, unit: int, type_: int, instance: int) -> str | None:
         """Apply a failure now (``Failures.inject``): None, or why the simulator does not do it."""
@@ -147,8 +156,9 @@ class SimulatorCore:
         return self.plant.fault
 
     def take_events(self) -> list[SimEvent]:
-        """The crash and the fault not returned before (each once, in that order)."""
-        events = []
+        """The scheduled failures applied, the crash and the fault not returned before (each
+        once, in that order)."""
+        events, self._applied = self._applied, []
         crash, fault = self.plant.crash, self.plant.fault
         if crash is not None and not self._told_crash:
             self._told_crash = True
@@ -169,6 +179,8 @@ class SimulatorCore:
             why = self.inject(f.unit, f.type_, f.instance)
             if why is not None:
                 raise ValueError(f"scheduled fault at t = {f.t} s: {why}")
+            self._applied.append(SimEvent(self.t, mavlink.MAV_SEVERITY_WARNING,
+                                          injected_text(f.unit, f.type_, f.instance, self.t)))
         need = want_truth or self.sensors is not None
         truth = self._truth() if need else None
         samples = self.sensors.update(truth) if self.sensors is not None and truth is not None else []

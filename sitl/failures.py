@@ -74,7 +74,9 @@ ACCEL_WRONG_SCALE = 1.2  # multiplies the specific force
 MAG_WRONG_OFFSET_GAUSS = 0.3  # added to each axis, gauss
 BARO_WRONG_OFFSET_PA = -600.0  # added to the pressure (reads about 50 m high at sea level)
 GPS_WRONG_NORTH_M = 100.0  # the fix moved north (lat + this / 6378137 m, in degrees)
-BATTERY_WRONG_REMAINING = 0.1  # the reported state of charge, 0..1 (voltage and current true)
+# the reported state of charge, 0..1: critical (between PX4's BAT_CRIT_THR 0.07 and
+# BAT_EMERGEN_THR 0.05); voltage and current stay true
+BATTERY_WRONG_REMAINING = 0.06
 
 SLOW_FACTOR = 4  # SLOW keeps one sample in this many (rate / 4)
 DELAY_S = 0.3  # DELAYED: sim seconds

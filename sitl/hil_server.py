@@ -17,9 +17,10 @@ A COMMAND_LONG MAV_CMD_INJECT_FAILURE (420) from the autopilot is ACKed at once 
 a log line for a failure the simulator does not apply) and applied (``SimulatorCore.inject``)
 at the start of the next step, before its sensors are sampled; logged, and a truth-log event.
 
-A crash or a fault of the vehicle (``SimulatorCore.take_events``) is reported once, after the
-step that found it: a log line, an event in the truth log, and a STATUSTEXT to the autopilot
-(before the next step). After a fault the lockstep goes on over the stopped physics.
+A scheduled failure applied (``coax-sitl --fault``), a crash or a fault of the vehicle
+(``SimulatorCore.take_events``) is reported once, after the step that found it: a log line, an
+event in the truth log, and a STATUSTEXT to the autopilot (before the next step). After a fault
+the lockstep goes on over the stopped physics.
 
 Autopilot gone (socket closed, or the pacer's reply timeout): the vehicle is held (no physics
 step), it is logged, and the next autopilot that connects continues the same flight from the
@@ -42,7 +43,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from coax_link import failures, wire
-from sitl.core import SimEvent, SimulatorCore
+from sitl.core import SimEvent, SimulatorCore, injected_text
 from sitl.pacing import Action, Pacer
 from sitl.truth_log import TruthLog
 
@@ -341,7 +342,8 @@ class HilServer:
         self._notices.put((severity, text))
 
     def _report(self, event: SimEvent) -> None:
-        """A crash or a fault, once: the log, the truth log and a STATUSTEXT to the autopilot."""
+        """A scheduled failure applied, a crash or a fault, once: the log, the truth log and a
+        STATUSTEXT to the autopilot."""
         log.warning("%s", event.text)
         if self.truth_log is not None:
             self.truth_log.event(event.t, event.text)
@@ -356,7 +358,7 @@ class HilServer:
             if why is not None:  # checked when it came: cannot happen
                 log.warning("failure not injected: %s", why)
                 continue
-            text = f"failure injected: {failures.describe(unit, type_, instance)} at t = {core.t:.3f} s"
+            text = injected_text(unit, type_, instance, core.t)
             log.warning("%s", text)
             if self.truth_log is not None:
                 self.truth_log.event(core.t, text)

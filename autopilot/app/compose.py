@@ -15,30 +15,37 @@ import queue
 from collections.abc import Mapping
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.actuator_check import ActuatorCheck, ActuatorCheckConfig
 from autopilot.commander.commander import Commander
 from autopilot.commander.config import CommanderConfig
 from autopilot.commander.events import Events
+from autopilot.commander.failsafe import FailsafeFlags
 from autopilot.commander.modes import Mode
 from autopilot.flight.battery import BatteryConfig, BatteryEstimator
 from autopilot.flight.control.design import ControllerConfig, design
 from autopilot.flight.stack import FlightStack
 from autopilot.flight.state_estimate import AidingConfig
-from autopilot.mavlink.link import MavlinkModule
+from autopilot.mavlink.link import GCS, MavlinkModule
 from autopilot.mavlink.params import ParamStore
 from autopilot.mavlink.udp import UdpEndpoint
 from autopilot.navigator.config import NavigatorConfig
+from autopilot.navigator.geofence import GeofenceConfig
 from autopilot.navigator.navigator import Navigator
 from autopilot.parameters import Value, configured, declared
 from coax_link import wire
 from coax_model.airframe import Airframe
 from coax_model.frames import Home
 
+M = mavlink
 CONTROLLER_PARAMS = frozenset(d.name for d in declared(ControllerConfig))  # a change needs a new LQR design
 AIDING_PARAMS = frozenset(d.name for d in declared(AidingConfig))
 BATTERY_PARAMS = frozenset(d.name for d in declared(BatteryConfig))
 COMMANDER_PARAMS = frozenset(d.name for d in declared(CommanderConfig))
 NAVIGATOR_PARAMS = frozenset(d.name for d in declared(NavigatorConfig))
+GEOFENCE_PARAMS = frozenset(d.name for d in declared(GeofenceConfig))
+ACTUATOR_PARAMS = frozenset(d.name for d in declared(ActuatorCheckConfig))
 
 
 def controller_config(params: Mapping[str, Value], base: ControllerConfig = ControllerConfig()) -> ControllerConfig:
@@ -52,8 +59,8 @@ class Vehicle:
     estimate, and the MAVLink module serving them (``module``). A change of an LQR weight or
     switch redesigns the controller (one whose design fails is refused); the COAX_EKF_* switches
     choose the EKF's aiding sensors; the BAT_* parameters describe the pack to the battery
-    estimate; a commander or navigator parameter gives it a new config. ``new_flight`` builds
-    the flight's parts afresh (a restarted simulator)."""
+    estimate; a commander, navigator, geofence or failure detector parameter gives it a new
+    config. ``new_flight`` builds the flight's parts afresh (a restarted simulator)."""
 
     def __init__(self, airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
                  base: ControllerConfig = ControllerConfig(), home: Home = Home()):
@@ -76,9 +83,12 @@ class Vehicle:
         if stack.estimator is not None:
             stack.estimator.set_fusion(configured(AidingConfig, params))
         events = Events()
-        navigator = Navigator(stack, configured(NavigatorConfig, params), self.home, events)
-        commander = Commander(stack, navigator, configured(CommanderConfig, params), events)
-        return commander, BatteryEstimator(configured(BatteryConfig, params))
+        navigator = Navigator(stack, configured(NavigatorConfig, params), self.home, events,
+                              configured(GeofenceConfig, params))
+        battery = BatteryEstimator(configured(BatteryConfig, params))  # the module feeds it, the commander watches it
+        check = ActuatorCheck(self.airframe, configured(ActuatorCheckConfig, params), dt=stack.controller.dt)
+        commander = Commander(stack, navigator, configured(CommanderConfig, params), events, battery, check)
+        return commander, battery
 
     def new_flight(self) -> Commander:
         """A new flight: the flight stack (estimator, arming, controller), navigator, commander and
@@ -113,6 +123,12 @@ class Vehicle:
             commander.config = configured(commander.config, params)
         elif name in NAVIGATOR_PARAMS:
             commander.navigator.config = configured(commander.navigator.config, params)
+        elif name in GEOFENCE_PARAMS:
+            fence = commander.navigator.geofence
+            fence.config = configured(fence.config, params)
+        elif name in ACTUATOR_PARAMS and commander.actuator_check is not None:
+            check = commander.actuator_check
+            check.config = configured(check.config, params)
 
 
 def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, estimator: str = "ekf",
@@ -127,13 +143,15 @@ class MavlinkPilot:
     -> UdpEndpoint): per step the links are read and handled, the commander steps, the module
     runs its streams and the queued messages go out. Runs until stopped (``done`` never).
     ``notify`` may be called from any thread (the log writers' flushers report a failed write
-    with it): its messages go out at the next step."""
+    with it): its messages go out at the next step (or ``idle``). Every STATUSTEXT sent is kept
+    for ``take_texts`` (the ULog's logged messages)."""
 
     done = False
 
     def __init__(self, vehicle: Vehicle, endpoints: dict[int, UdpEndpoint]):
         self.vehicle, self.endpoints = vehicle, endpoints
         self._notes: queue.SimpleQueue[tuple[int, str]] = queue.SimpleQueue()
+        self._texts: list[tuple[int, str]] = []  # STATUSTEXTs sent since take_texts
 
     @property
     def stack(self) -> FlightStack:
@@ -152,18 +170,51 @@ class MavlinkPilot:
     def take_injections(self) -> list[tuple[int, int, int]]:
         return self.vehicle.commander.take_injections()
 
+    @property
+    def failsafe_flags(self) -> FailsafeFlags:
+        return self.vehicle.commander.failsafe_flags
+
+    def take_texts(self) -> list[tuple[int, str]]:
+        out, self._texts = self._texts, []
+        return out
+
+    def simulator_link(self, lost: bool) -> None:
+        self.vehicle.commander.simulator_link(lost)
+
     def step(self, t: float, samples: list) -> np.ndarray:
+        module = self.vehicle.module
+        for s in samples:
+            module.observe(s)
+        self._receive(t)
+        cmd = self.vehicle.commander.step(t)
+        module.update(t, cmd)
+        self._send()
+        return cmd
+
+    def idle(self) -> None:
+        """The simulator is away: at the last step's sim time the links are read and handled, the
+        events go out, and HEARTBEAT and SYS_STATUS now (the vehicle does not step)."""
+        module = self.vehicle.module
+        t = module.t
+        self._receive(t)
+        module.update(t, module.cmd)
+        module.send_now(t, (M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_SYS_STATUS))
+        self._send()
+
+    def _receive(self, t: float) -> None:
+        """The notes said, then every link's messages handled at t."""
         module = self.vehicle.module
         while not self._notes.empty():
             severity, text = self._notes.get()
             module.say(text, severity)
-        for s in samples:
-            module.observe(s)
         for link, ep in self.endpoints.items():
             for msg in ep.receive():
                 module.handle(link, msg, t)
-        cmd = self.vehicle.commander.step(t)
-        module.update(t, cmd)
-        for link, msg in module.drain():
+
+    def _send(self) -> None:
+        """The queued messages out; each STATUSTEXT kept once (from the GCS link, which gets them all)."""
+        for link, msg in self.vehicle.module.drain():
             self.endpoints[link].send(msg)
-        return cmd
+            if link == GCS and msg.get_msgId() == M.MAVLINK_MSG_ID_STATUSTEXT:
+                text = msg.text  # as encoded (``wire.encode_statustext``): bytes
+                self._texts.append((msg.severity, text.decode() if isinstance(text, bytes) else text))

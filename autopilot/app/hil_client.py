@@ -15,7 +15,11 @@ when the stack flies on its EKF, every sensor period when it flies on the true s
 Simulator gone (no data for ``sensor_timeout_s`` wall seconds, or the link closed): it says so
 ("sensor timeout at t = ..."), sends nothing more, keeps its log, and reconnects; the same
 flight continues when the simulator comes back (its first step is the one it held, or a later
-one). A step earlier than the last one handled (a simulator restarted from t = 0, on a new
+one). The ground station is told too ("Simulator link lost: no sensor data", CRITICAL, then
+"Simulator link regained" at the first step back), and while the simulator is away, sim time
+stands still: about once a wall second the pilot serves its ground links at the last sim time
+(``Pilot.idle``: the MAVLink vehicle answers, and sends HEARTBEAT and SYS_STATUS with every
+sensor unhealthy). A step earlier than the last one handled (a simulator restarted from t = 0, on a new
 connection or the same one) is a new flight: the pilot builds its flight afresh (disarmed,
 estimator and flight stack reset), so the first reply to the new simulator is the disarmed
 zeros; the console, the ULog and the GCS are told ("simulator restarted: new flight").
@@ -23,12 +27,15 @@ zeros; the console, the ULog and the GCS are told ("simulator restarted: new fli
 A failure injection the pilot accepted (MAV_CMD_INJECT_FAILURE, ``Pilot.take_injections``) is
 relayed to the simulator as the same COMMAND_LONG 420, just before the step's reply, and logged.
 
-A STATUSTEXT from the simulator (a crash, a physics fault) goes to the console, into the ULog
-as a logged message, and to the GCS as "SIM: <text>".
+A STATUSTEXT from the simulator (a crash, a physics fault) goes to the console and to the GCS
+as "SIM: <text>". Everything the pilot tells the ground station (``Pilot.take_texts``: every
+STATUSTEXT the MAVLink vehicle sends, a scenario's notes) goes into the ULog as a logged message
+at its sim time, and the pilot's failsafe flags into its ``failsafe_flags`` topic.
 """
 from __future__ import annotations
 
 import gc
+import queue
 import socket
 import sys
 import time
@@ -38,6 +45,7 @@ from typing import Protocol
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.failsafe import FailsafeFlags
 from autopilot.commander.modes import Mode
 from autopilot.flight.stack import FlightStack
 from autopilot.flight.state_estimate import TruthStateSource
@@ -51,6 +59,9 @@ M = mavlink
 PROGRESS_S = 10.0  # sim seconds between progress lines
 RESTARTED = "simulator restarted: new flight"  # what the GCS and the ULog are told
 SENSOR_TIMEOUT_S = 1.0  # wall time without simulator data after which it counts as gone
+IDLE_PERIOD_S = 1.0  # wall time between the pilot's idle calls while the simulator is away
+SIM_LOST = "Simulator link lost: no sensor data"  # what the GCS is told
+SIM_REGAINED = "Simulator link regained"
 
 
 class Pilot(Protocol):
@@ -68,7 +79,21 @@ class Pilot(Protocol):
         """Start over (a restarted simulator): the flight built afresh, disarmed; its stack."""
 
     def notify(self, severity: int, text: str) -> None:
-        """A message (MAV_SEVERITY_*) for the ground station, if there is one."""
+        """A message (MAV_SEVERITY_*) for the ground station, if there is one (any thread)."""
+
+    def take_texts(self) -> list[tuple[int, str]]:
+        """What went to the ground station since the last call, (MAV_SEVERITY, text) in order:
+        every STATUSTEXT the MAVLink vehicle sent, a scenario's notes (for the ULog)."""
+
+    def simulator_link(self, lost: bool) -> None:
+        """The simulator link is lost (no HIL_SENSOR for the sensor timeout) or back."""
+
+    def idle(self) -> None:
+        """The simulator is away (sim time stands still): serve the ground links now."""
+
+    @property
+    def failsafe_flags(self) -> FailsafeFlags | None:
+        """What the failsafes see (the MAVLink vehicle's commander); None without failsafes."""
 
     def take_injections(self) -> list[tuple[int, int, int]]:
         """The failures (FAILURE_UNIT, FAILURE_TYPE, instance) accepted since the last call, for
@@ -89,17 +114,32 @@ class ScenarioPilot:
     from ``build`` (called again for a new flight: the scenario starts over)."""
 
     mode: Mode | None = None  # scenarios fly without PX4 modes
+    failsafe_flags: FailsafeFlags | None = None  # ... and without the commander's failsafes
 
     def __init__(self, build: Callable[[], tuple[FlightStack, ScenarioDriver | None]]):
         self.build = build
         self.stack, self.driver = build()
+        self._notes: queue.SimpleQueue[tuple[int, str]] = queue.SimpleQueue()
 
     def new_flight(self) -> FlightStack:
         self.stack, self.driver = self.build()
         return self.stack
 
     def notify(self, severity: int, text: str) -> None:
-        """No ground station: the client's console and log have it."""
+        """No ground station: kept for the log (``take_texts``)."""
+        self._notes.put((severity, text))
+
+    def take_texts(self) -> list[tuple[int, str]]:
+        out = []
+        while not self._notes.empty():
+            out.append(self._notes.get())
+        return out
+
+    def simulator_link(self, lost: bool) -> None:
+        """Nothing to tell: the console has it."""
+
+    def idle(self) -> None:
+        """No ground links to serve."""
 
     def take_injections(self) -> list[tuple[int, int, int]]:
         return []  # scripts schedule their failures on the simulator side (``--fault``)
@@ -138,6 +178,8 @@ class HilClient:
         self.last_cmd = np.zeros(4)
         self._next_progress = 0.0
         self._wall0: tuple[float, float] | None = None  # (sim s, wall s) at the first step
+        self._simulator_lost = False  # no simulator data since the sensor timeout: told the pilot
+        self._next_idle = 0.0  # wall s (monotonic) of the pilot's next idle call
 
     @property
     def stack(self) -> FlightStack:
@@ -170,6 +212,7 @@ class HilClient:
             try:
                 s = socket.create_connection((self.host, self.port), timeout=1.0)
             except OSError:
+                self._idle()
                 time.sleep(0.05)
                 continue
             s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -197,11 +240,42 @@ class HilClient:
             except TimeoutError:
                 self.say(f"autopilot: sensor timeout at t = {self.last_usec / 1e6:.3f} s (no simulator data for "
                          f"{self.sensor_timeout_s:g} s): commands stopped; reconnecting", file=sys.stderr)
+                self._lost()
             except OSError as e:
                 self.say(f"autopilot: simulator link lost at t = {self.last_usec / 1e6:.3f} s ({e}): "
                          "commands stopped; reconnecting", file=sys.stderr)
+                self._lost()
             self._drop()
         return False
+
+    @property
+    def _t(self) -> float:
+        """The sim time of the last step handled (0 before the first), s."""
+        return max(self.last_usec, 0) / 1e6
+
+    def _lost(self) -> None:
+        """No simulator: the pilot and the ground station are told (once), the failsafe flags
+        logged, and the ground links served at once (not before the first step, no flight yet,
+        nor when stopping)."""
+        if not self.steps or self.stopping:
+            return
+        if not self._simulator_lost:
+            self._simulator_lost = True
+            self.pilot.simulator_link(True)
+            self._tell(M.MAV_SEVERITY_CRITICAL, SIM_LOST)
+            self._log_failsafe(self._t)
+            self._next_idle = 0.0
+        self._idle()
+
+    def _idle(self) -> None:
+        """While the simulator is away, about every IDLE_PERIOD_S wall seconds: the pilot serves
+        its ground links, and what it said is logged."""
+        now = time.monotonic()
+        if not self._simulator_lost or now < self._next_idle:
+            return
+        self._next_idle = now + IDLE_PERIOD_S
+        self.pilot.idle()
+        self._log_texts(self._t)
 
     def stop(self) -> None:
         self.stopping = True
@@ -232,17 +306,26 @@ class HilClient:
         return False
 
     def _simulator_says(self, severity: int, text: str) -> None:
-        """A STATUSTEXT from the simulator: to the console, the ULog and the GCS."""
-        t = max(self.last_usec, 0) / 1e6
-        self.say(f"autopilot: simulator says at t = {t:.3f} s: {text}", file=sys.stderr)
-        self._tell(t, severity, f"SIM: {text}")
+        """A STATUSTEXT from the simulator: to the console and the GCS (and so the ULog)."""
+        self.say(f"autopilot: simulator says at t = {self._t:.3f} s: {text}", file=sys.stderr)
+        self._tell(severity, f"SIM: {text}")
 
-    def _tell(self, t: float, severity: int, text: str) -> None:
-        """A message for the ground station (through the pilot) and the ULog (at sim time t)."""
-        severity = min(max(severity, 0), M.MAV_SEVERITY_DEBUG)  # the syslog levels 0..7, as the ULog's
-        self.pilot.notify(severity, text)
+    def _tell(self, severity: int, text: str) -> None:
+        """A message for the ground station, through the pilot (the ULog has it from
+        ``take_texts``, at the sim time it goes out)."""
+        self.pilot.notify(min(max(severity, 0), M.MAV_SEVERITY_DEBUG), text)  # the syslog levels 0..7
+
+    def _log_texts(self, t: float) -> None:
+        """What the pilot told the ground station, into the ULog at sim time t."""
+        texts = self.pilot.take_texts()
         if self.log is not None and self.log.ulog is not None:
-            self.log.ulog.text(t, severity, text)
+            for severity, text in texts:
+                self.log.ulog.text(t, severity, text)
+
+    def _log_failsafe(self, t: float) -> None:
+        flags = self.pilot.failsafe_flags
+        if self.log is not None and self.log.ulog is not None and flags is not None:
+            self.log.ulog.failsafe(t, flags)
 
     def _new_flight(self, t_usec: int) -> None:
         """The simulator's time went back (it restarted): build the flight afresh, disarmed."""
@@ -256,7 +339,7 @@ class HilClient:
         self._next_progress, self._wall0 = 0.0, None
         self.say(f"autopilot: simulator restarted (time went back from t = {before:.3f} s to {t:.3f} s): "
                  "new flight: disarmed, estimator and flight stack reset", file=sys.stderr)
-        self._tell(t, M.MAV_SEVERITY_WARNING, RESTARTED)
+        self._tell(M.MAV_SEVERITY_WARNING, RESTARTED)
 
     def _relay(self, t: float, injections: list[tuple[int, int, int]]) -> bytes:
         """The accepted failures as COMMAND_LONG INJECT_FAILURE to the simulator, sent before this
@@ -275,6 +358,10 @@ class HilClient:
 
     def _step(self, sock: socket.socket, t_usec: int, samples: list) -> None:
         t = t_usec / 1e6
+        if self._simulator_lost:  # data again: the flight goes on
+            self._simulator_lost = False
+            self.pilot.simulator_link(False)
+            self._tell(M.MAV_SEVERITY_INFO, SIM_REGAINED)
         if t_usec == self.last_usec:  # the held step again after a reconnection: answer, don't re-handle
             sock.sendall(wire.actuator_controls_frame(self.mav, t_usec, self.last_cmd, self.scaling,
                                                       self.stack.arming.armed))
@@ -302,7 +389,8 @@ class HilClient:
         relay = self._relay(t, self.pilot.take_injections())
         sock.sendall(relay + wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
         if self.log is not None:
-            self.log.record(t, stack, cmd, self.pilot.mode)
+            self.log.record(t, stack, cmd, self.pilot.mode, self.pilot.failsafe_flags)
+        self._log_texts(t)
         self.steps += 1
         if t >= self._next_progress:
             self._progress(t)

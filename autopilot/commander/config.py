@@ -24,10 +24,17 @@ class CommanderConfig:
                                       "offboard loss action (0 Position, 3 Return, 4 Land, 5 Hold); "
                                       "the vehicle always holds", group=COMMANDER, inert=True)
     datalink_loss_action: int = param("NAV_DLL_ACT", 0, 0, 6, "",
-                                      "data link loss action (0 disabled, 1 Hold, 2 Return, 3 Land)",
-                                      group=COMMANDER, inert=True)
-    datalink_loss_s: int = param("COM_DL_LOSS_T", 10, 1, 300, "s", "data link loss timeout", group=COMMANDER,
-                                 inert=True)
+                                      "data link loss action (0 disabled: a warning, 1 Hold, 2 Return, 3 Land, "
+                                      "5 Terminate, 6 Lockdown; 4 as 0)", group=COMMANDER)
+    datalink_loss_s: int = param("COM_DL_LOSS_T", 10, 1, 300, "s",
+                                 "no GCS HEARTBEAT for this long (sim time, after a first one): data link lost",
+                                 group=COMMANDER)
+    low_battery_action: int = param("COM_LOW_BAT_ACT", 0, 0, 3, "",
+                                    "battery failsafe (0 warning, 2 Land at critical, 3 Return at critical and "
+                                    "Land at emergency; 1 Return at both)", group=COMMANDER)
+    fail_action_s: float = param("COM_FAIL_ACT_T", 5.0, 0.0, 25.0, "s",
+                                 "hold this long before a failsafe's Return or Land (link loss, battery, "
+                                 "geofence; 0: at once)", group=COMMANDER)
     rc_in_mode: int = param("COM_RC_IN_MODE", 4, 0, 4, "", "manual control input (4: none, no RC)",
                             group=COMMANDER, inert=True)
     land_speed: float = param("MPC_LAND_SPEED", 0.4, 0.05, 1.0, "m/s", "descent speed of a landing", group=MPC)

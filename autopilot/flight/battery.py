@@ -11,6 +11,15 @@ Calibration").
   since the last one over BAT_CAPACITY and pulls toward the voltage-based value with the weight
   3e-4 (1 - voltage-based) per 10 ms (PX4's per-update weight at its 100 Hz battery rate; the
   lower the voltage, the more it counts); it never exceeds 1 - used / BAT_CAPACITY.
+- Reported: the fused value, or the monitor's own state of charge (a fuel gauge: the sample's
+  ``remaining``) where that is lower (the cautious reading; the simulator's SYSTEM_BATTERY WRONG
+  makes its gauge read low, docs/failures.md). The fused value goes on underneath, so the
+  report comes back up when the gauge does.
+
+The warning level (``BatteryWarning``, PX4's ``battery_status.warning``) is the fused state of
+charge against BAT_LOW_THR, BAT_CRIT_THR and BAT_EMERGEN_THR (below each: low, critical,
+emergency), as PX4's ``Battery::determineWarning``; the commander's battery failsafe acts on it
+(COM_LOW_BAT_ACT, ``autopilot.commander.commander``).
 
 No filtering (PX4 low-passes voltage and current; the simulator's samples are noise-free). A
 sample without a current (NaN) counts no charge, and its voltage is corrected by the throttle
@@ -22,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 
 from autopilot.parameters import param
 from coax_model.samples import BatterySample
@@ -43,19 +53,27 @@ class BatteryConfig:
     # 0.08: the default airframe's simulated pack (3 cells x 0.3 V drop at its 11.4 A hover current)
     r_internal: float = param("BAT_R_INTERNAL", 0.08, 0.0, 1.0, "Ohm",
                               "internal resistance of the whole pack (0: use BAT_V_LOAD_DROP)", group=GROUP)
-    # for the low-battery failsafe (not acted on yet)
-    low_thr: float = param("BAT_LOW_THR", 0.15, 0.12, 0.5, "norm", "low battery threshold, fraction of capacity",
-                           group=GROUP, inert=True)
-    crit_thr: float = param("BAT_CRIT_THR", 0.07, 0.05, 0.1, "norm", "critical battery threshold", group=GROUP,
-                            inert=True)
-    emergency_thr: float = param("BAT_EMERGEN_THR", 0.05, 0.03, 0.07, "norm", "emergency battery threshold",
-                                 group=GROUP, inert=True)
+    # the warning levels of the battery failsafe (COM_LOW_BAT_ACT)
+    low_thr: float = param("BAT_LOW_THR", 0.15, 0.12, 0.5, "norm",
+                           "low battery threshold, state of charge: a warning", group=GROUP)
+    crit_thr: float = param("BAT_CRIT_THR", 0.07, 0.05, 0.1, "norm",
+                            "critical battery threshold, state of charge: COM_LOW_BAT_ACT", group=GROUP)
+    emergency_thr: float = param("BAT_EMERGEN_THR", 0.05, 0.03, 0.07, "norm",
+                                 "emergency battery threshold, state of charge: COM_LOW_BAT_ACT", group=GROUP)
 
     def problem(self) -> str | None:
         """Why this pack cannot be (None if it can): as the airframe loader refuses it."""
         if self.v_empty >= self.v_charged:
             return f"BAT_V_EMPTY ({self.v_empty:g} V) must be below BAT_V_CHARGED ({self.v_charged:g} V)"
         return None
+
+
+class BatteryWarning(IntEnum):
+    """PX4's battery_status warning levels (BATTERY_WARNING_*)."""
+    NONE = 0
+    LOW = 1
+    CRITICAL = 2
+    EMERGENCY = 3
 
 
 @dataclass(frozen=True)
@@ -65,6 +83,7 @@ class BatteryEstimate:
     current_a: float  # as measured, A (NaN: not measured)
     used_mah: float  # charge used since the first sample, mAh
     remaining: float  # state of charge, 0..1
+    t: float  # sim time of the sample it comes from, s
 
 
 def _fraction(x: float, lo: float, hi: float) -> float:
@@ -84,6 +103,19 @@ class BatteryEstimator:
         self.estimate: BatteryEstimate | None = None
         self._t = math.nan  # time of the last sample, s
         self._counting = False  # the last sample had a current: count the charge from it
+        self._soc = math.nan  # the own state of charge (before the monitor's gauge is applied), 0..1
+
+    @property
+    def warning(self) -> BatteryWarning:
+        """The warning level of the last estimate (NONE before the first sample)."""
+        b, c = self.estimate, self.config
+        if b is None:
+            return BatteryWarning.NONE
+        for level, thr in ((BatteryWarning.EMERGENCY, c.emergency_thr), (BatteryWarning.CRITICAL, c.crit_thr),
+                           (BatteryWarning.LOW, c.low_thr)):
+            if b.remaining < thr:
+                return level
+        return BatteryWarning.NONE
 
     def voltage_based(self, voltage_v: float, current_a: float, throttle: float) -> float:
         """State of charge from the load-compensated cell voltage, 0..1."""
@@ -107,10 +139,12 @@ class BatteryEstimator:
             used, soc = 0.0, soc_v if math.isfinite(soc_v) else 1.0
         else:
             used = last.used_mah + step_mah
-            soc = last.remaining - step_mah / c.capacity_mah
+            soc = self._soc - step_mah / c.capacity_mah
             if math.isfinite(soc_v):
                 w = min(1.0, _WEIGHT_PER_S * dt) * (1.0 - soc_v)
-                soc += w * (soc_v - last.remaining)
+                soc += w * (soc_v - self._soc)
             soc = max(0.0, soc)
-        self.estimate = BatteryEstimate(s.voltage_v, s.current_a, used, min(soc, max(0.0, 1.0 - used / c.capacity_mah)))
+        self._soc = min(soc, max(0.0, 1.0 - used / c.capacity_mah))
+        remaining = min(self._soc, s.remaining) if math.isfinite(s.remaining) else self._soc
+        self.estimate = BatteryEstimate(s.voltage_v, s.current_a, used, remaining, s.t)
         return self.estimate

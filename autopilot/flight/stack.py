@@ -11,6 +11,14 @@ aligns again), and a non-finite command is replaced by the guarded fallback (``f
 says why, for the commander's failsafe): motors off on the ground, else servo torques zero and
 both rotors at FALLBACK_THRUST_FRAC of hover thrust, a slow blind descent that disarms on the
 ground or once the fall from the last good height must be over.
+
+Descend (PX4's land without a position, ``descend``): the horizontal estimate is ignored
+(``horizontal_blind``): the controller sees no horizontal position or velocity error, and its
+horizontal integrators are cleared and stay at zero (the trim they learnt against the position
+estimate would hold the vehicle tilted: measured, 0.9-2.8 m of drift from 2 m held, 0.6-0.9 m
+cleared; PX4's Descend has no position loop either), the reference is a level stop and a
+vertical descent at MPC_LAND_SPEED, and the land detector judges the vertical speed only; the
+height is the estimate's (the EKF's baro-aided height).
 """
 from __future__ import annotations
 
@@ -23,7 +31,7 @@ from autopilot.commander.config import CommanderConfig
 from autopilot.commander.land_detector import LandDetector
 from autopilot.flight.control.design import ControllerConfig
 from autopilot.flight.control.lqr import LqrController
-from autopilot.flight.setpoints import ReferencePlan
+from autopilot.flight.setpoints import Blend, ReferencePlan, brake_time
 from autopilot.flight.state_estimate import EkfStateSource
 from autopilot.flight.trajectories import FlatOutput, Segment, Takeoff, Trajectory
 from coax_model.airframe import Airframe
@@ -69,6 +77,7 @@ class FlightStack:
         self.fallback: str | None = None  # why the guarded fallback flies (this flight; None: it does not)
         self._fallback_until = math.inf  # sim time the blind descent disarms at, s
         self._estimate_lost = False  # the estimate went non-finite while armed: frozen until disarmed
+        self.horizontal_blind = False  # Descend: the horizontal position and velocity estimate ignored
 
     @property
     def phase(self) -> Phase:
@@ -93,8 +102,9 @@ class FlightStack:
 
     @property
     def on_ground(self) -> bool:
-        """The land detector on the current estimate."""
-        return self.land_detector.landed(self.q[2], float(np.linalg.norm(self.qd[:3])), self.arming.armed)
+        """The land detector on the current estimate (Descend: its vertical speed only)."""
+        speed = abs(float(self.qd[2])) if self.horizontal_blind else float(np.linalg.norm(self.qd[:3]))
+        return self.land_detector.landed(self.q[2], speed, self.arming.armed)
 
     @property
     def estimator_fault(self) -> str | None:
@@ -136,7 +146,7 @@ class FlightStack:
         on_ground = self.on_ground
         ok, why = self.arming.arm(t, on_ground or force)
         if ok:
-            self.fallback = None
+            self.fallback, self.horizontal_blind = None, False
             self.controller.reset()
             self.plan.hold(t, self.q[:3].copy(), float(self.q[5]))
             if not on_ground:
@@ -171,12 +181,39 @@ class FlightStack:
         state machine disarms."""
         if not self.arming.land():
             return False
+        self.horizontal_blind = False
         self.plan.land(t, self.airframe.rest_height - 0.1, self.arming.config.land_speed)
         return True
 
+    def descend(self, t: float, accel: float = 0.5) -> bool:
+        """Land without a position (PX4's Descend): from now on the horizontal estimate is
+        ignored (``horizontal_blind``); the reference drops its horizontal motion at once (level:
+        no horizontal acceleration asked for), stops its vertical motion (accel m/s^2) and
+        descends straight down at MPC_LAND_SPEED until the land detector fires; the horizontal
+        integrators are cleared. Flying or landing (not touched down); False otherwise."""
+        a = self.arming
+        if not (a.land() or (a.phase is Phase.LANDING and not a.touched_down)):
+            return False
+        self.horizontal_blind = True
+        self.controller.integral_w[:2] = 0.0
+        here = self.plan.reference(t)
+        vertical = np.zeros((5, 3))
+        vertical[0] = here.pos
+        vertical[1:, 2] = here.stack()[1:, 2]
+        level = FlatOutput.from_stack(vertical, (here.yaw, 0.0, 0.0))
+        stop = Blend(level, t, brake_time(level, accel))
+        self.plan.replace(t, stop)
+        p0, yaw0 = stop.end
+        ground = self.airframe.rest_height - 0.1
+        self.plan.append(stop.t_end, Segment(p0, [p0[0], p0[1], ground], stop.t_end, a.config.land_speed, accel,
+                                             yaw0=yaw0))
+        return True
+
     def take_over(self) -> bool:
-        """Before a new leg: abort a landing that has not touched down. True if flying."""
+        """Before a new leg: abort a landing that has not touched down (a Descend too: the
+        horizontal estimate counts again). True if flying."""
         self.arming.resume()
+        self.horizontal_blind = False
         return self.arming.phase is Phase.FLYING
 
     def step(self, t: float) -> np.ndarray:
@@ -200,6 +237,9 @@ class FlightStack:
             return self._commanded(t, np.clip(u, self.controller.u_min, self.controller.u_max))
         integrate = (self.arming.phase is Phase.FLYING
                      and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)
+        if self.horizontal_blind:  # no horizontal error: x, y and their rates are the reference's
+            q, qd = q.copy(), qd.copy()
+            q[:2], qd[:2] = ref.pos[:2], ref.vel[:2]
         u = self.controller.update(q, qd, ref, integrate)
         low_thrust = float(u[2] + u[3]) <= 2.0 * self.arming.config.landed_thrust_frac * self._w_hover
         self.arming.update(t, self.on_ground, low_thrust)

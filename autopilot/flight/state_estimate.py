@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # the link's decoded message type; the flight core does not i
     from coax_link.wire import GroundTruth
 
 HINGE_ACCEL_STD = 30.0  # rad/s^2: white angular acceleration the hinge observer allows
+SENSOR_NAMES = ("gyro", "accel", "mag", "baro", "gps")  # EkfStateSource.sensor_health's keys
 PARAM_GROUP = "Coax Estimator"
 EKF2 = "EKF2"  # QGroundControl's group of PX4's estimator parameters
 
@@ -158,6 +159,30 @@ class EkfStateSource:
     def fault(self) -> str | None:
         """Why the estimate cannot be trusted (``Ekf.fault``), None while it is healthy."""
         return self.ekf.fault()
+
+    def sensor_health(self) -> dict[str, SensorHealth]:
+        """Each sensor (SENSOR_NAMES) as the EKF sees it: gyro and accel OK or TIMED_OUT
+        (``EkfHealth.imu_lost``), mag, baro and gps their ``SensorHealth``."""
+        h = self.ekf.health
+        return {"gyro": SensorHealth.TIMED_OUT if "gyro" in h.imu_lost else SensorHealth.OK,
+                "accel": SensorHealth.TIMED_OUT if "accel" in h.imu_lost else SensorHealth.OK,
+                "mag": h.mag.health, "baro": h.baro.health, "gps": h.gps.health}
+
+    @property
+    def sensor_failures(self) -> tuple[str, ...]:
+        """The sensors the EKF has dropped though it is set to fuse them, in SENSOR_NAMES order:
+        a gyro or accel lost (held past imu_timeout_s: also ``fault``), a mag, baro or gps FAILED
+        by its innovation gate or TIMED_OUT (not a fault: the filter flies on without it; no
+        baro: height from GPS). A sensor switched off (``switched_off``) is none of them."""
+        off = self.switched_off
+        return tuple(name for name, health in self.sensor_health().items()
+                     if health in (SensorHealth.FAILED, SensorHealth.TIMED_OUT) and name not in off)
+
+    @property
+    def switched_off(self) -> tuple[str, ...]:
+        """The aiding sensors not fused because COAX_EKF_GPS / _BARO / _MAG is 0."""
+        return tuple(name for name, on in (("mag", self.aiding.mag), ("baro", self.aiding.baro),
+                                           ("gps", self.aiding.gps)) if not on)
 
     @property
     def horizontal_aiding(self) -> bool:

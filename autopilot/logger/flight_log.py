@@ -14,6 +14,7 @@ from coax_model.frames import Home
 from coax_model.samples import BaroSample, GpsSample, ImuSample
 
 if TYPE_CHECKING:
+    from autopilot.commander.failsafe import FailsafeFlags
     from autopilot.commander.modes import Mode
     from autopilot.flight.stack import FlightStack
     from autopilot.logger.flight_ulog import FlightUlog, SensorSample
@@ -103,7 +104,10 @@ class AutopilotLog:
     def n(self) -> int:
         return self._rows.n
 
-    def record(self, t: float, stack: FlightStack, cmd: np.ndarray, mode: Mode | None = None) -> None:
+    def record(self, t: float, stack: FlightStack, cmd: np.ndarray, mode: Mode | None = None,
+               failsafe: FailsafeFlags | None = None) -> None:
+        """One step's row; into the ULog too, with the failsafe flags (when there are: the MAVLink
+        vehicle's commander) on change or at a low rate (``FlightUlog.failsafe``)."""
         r = self._rows.next()
         ref = stack.reference
         r[0] = t
@@ -120,6 +124,8 @@ class AutopilotLog:
         self._phase.append(stack.phase.value)
         if self.ulog is not None:
             self.ulog.step(t, None, r[1:17], r[17:32], r[32:35], r[35:43], r[43:47], None, stack.phase.value, mode)
+            if failsafe is not None:
+                self.ulog.failsafe(t, failsafe)
             est = stack.estimator
             if est is not None and est.ekf.aligned and self._rows.n % self.ESTIMATOR_EVERY == 0:
                 self.ulog.estimator(t, est.ekf.estimate)

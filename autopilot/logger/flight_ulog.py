@@ -27,6 +27,9 @@ MAVLink side, local NED (x north, y east, z down, m, origin at home), body FRD:
 - ``vehicle_status``: nav_state (PX4 NAVIGATION_STATE of the mode, 255: none), arming_state
   (1 standby, 2 armed), coax_phase (index into PHASES, the commander's Phase values); written
   when it changes.
+- ``failsafe_flags`` (PX4's topic, our fields: ``autopilot.commander.failsafe.FailsafeFlags``):
+  one uint8_t per condition the commander's failsafes watch (1: it holds; battery_warning 0-3);
+  written when a flag changes and at least every FAILSAFE_FLAGS_PERIOD_S.
 
 Our own, the paper's frame W (z up, x east, y north), double, so that the paper's figures and
 metrics come out of the log without re-deriving anything:
@@ -54,6 +57,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from autopilot.commander.arming import Phase
+from autopilot.commander.failsafe import FLAG_NAMES, FailsafeFlags
 from autopilot.commander.modes import Mode
 from autopilot.flight.estimator.kernels import ACCEL_BIAS, BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT, VEL
 from autopilot.flight.estimator.status import Estimate
@@ -71,6 +75,7 @@ PHASES = tuple(p.value for p in (Phase.DISARMED, Phase.ARMED, Phase.FLYING, Phas
 NAV_STATE = {Mode.POSITION: 2, Mode.MISSION: 3, Mode.HOLD: 4, Mode.RETURN: 5, Mode.OFFBOARD: 14,
              Mode.TAKEOFF: 17, Mode.LAND: 18}  # PX4 vehicle_status NAVIGATION_STATE_*
 NAV_STATE_NONE = 255
+FAILSAFE_FLAGS_PERIOD_S = 1.0  # failsafe_flags is written at least this often (sim s), and on a change
 ARMING_STANDBY, ARMING_ARMED = 1, 2
 
 _LOCAL_POSITION = [(n, "float") for n in ("x", "y", "z", "vx", "vy", "vz", "heading")]
@@ -93,6 +98,7 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
     "coax_actuator_command": _ACTUATORS,
     "coax_actuator_applied": _ACTUATORS,
     "vehicle_status": [("nav_state", "uint8_t"), ("arming_state", "uint8_t"), ("coax_phase", "uint8_t")],
+    "failsafe_flags": [(name, "uint8_t") for name in FLAG_NAMES],
     "estimator_states": [("states", f"float[{N_NOMINAL}]"), ("n_states", "uint8_t"),
                          ("covariances", f"float[{N_ERROR}]")],
     "estimator_innovations": _INNOVATIONS,
@@ -154,6 +160,7 @@ class FlightUlog:
         w = {name: self._log.add_topic(name, fields).write for name, fields in TOPICS.items()}
         self._w = w
         self._status: tuple[str, Mode | None] | None = None
+        self._failsafe: tuple[FailsafeFlags, float] | None = None  # the last written, and when (s)
         self._by_type: dict[type, Callable[[Any], None]] = {  # the writer of each sample type
             ImuSample: self._imu, GpsSample: self._gps, BaroSample: self._baro, MagSample: self._mag,
             ServoSample: self._servo, BatterySample: self._battery}
@@ -188,6 +195,15 @@ class FlightUlog:
             w["vehicle_status"](ts, [NAV_STATE_NONE if mode is None else NAV_STATE[mode],
                                      ARMING_STANDBY if phase == Phase.DISARMED.value else ARMING_ARMED,
                                      PHASES.index(phase)])
+
+    def failsafe(self, t: float, flags: FailsafeFlags) -> None:
+        """The failsafe flags at sim time t (s): written if they changed or FAILSAFE_FLAGS_PERIOD_S
+        has passed since the last row."""
+        last = self._failsafe
+        if last is not None and last[0] == flags and t - last[1] < FAILSAFE_FLAGS_PERIOD_S:
+            return
+        self._failsafe = (flags, t)
+        self._w["failsafe_flags"](_us(t), flags.values())
 
     def _state(self, ts: int, x: list[float], position: TopicWrite, attitude: TopicWrite) -> None:
         """Local position and attitude (NED/FRD) of a paper state x = [q, qd, ...] (list)."""

@@ -25,7 +25,7 @@ from autopilot.mavlink.messages import MSG_ID_PROTOCOL_VERSION
 from autopilot.mavlink.mission_transfer import MissionProtocol, MissionStore, Outgoing
 from autopilot.mavlink.params import ParamProtocol, ParamStore
 from autopilot.mavlink.streams import API_RATES_HZ, GCS_RATES_HZ, Streams
-from autopilot.navigator.mission_item import MISSION, MissionItemInt
+from autopilot.navigator.mission_item import FENCE, MISSION, MissionItemInt
 from coax_link.wire import encode_statustext, fitted
 from coax_model import frames
 from coax_model.samples import BatterySample, GpsSample
@@ -78,13 +78,14 @@ class MavlinkModule:
     def attach(self, commander: Commander, battery: BatteryEstimator) -> None:
         """Serve a new flight's commander and battery estimate (``autopilot.app.compose``): the
         links, their streams (restarted at the new flight's clock), the parameters and the stored
-        missions stay; the stored mission goes to the new commander, and its state (disarmed) to
-        every link at the next ``update``."""
+        missions stay; the stored mission and fence go to the new commander, and its state
+        (disarmed) to every link at the next ``update``."""
         self.commander, self.navigator, self.battery = commander, commander.navigator, battery
         self.cmd, self.gps, self._state_key = np.zeros(4), None, ()
         for streams in self.streams.values():
             streams.restart()
         commander.set_mission(self.missions.items(MISSION))
+        commander.navigator.set_fence(self.missions.items(FENCE))
 
     # --- input ------------------------------------------------------------------------------
     def observe(self, sample: object) -> None:
@@ -127,6 +128,9 @@ class MavlinkModule:
         elif name == "SET_POSITION_TARGET_LOCAL_NED":
             if self._for_us(msg):
                 self._setpoint(msg, t)
+        elif name == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:  # a ground station on any link: the data link failsafe's
+                self.commander.gcs_heartbeat(t)
         elif name == "TIMESYNC":
             if msg.tc1 == 0:
                 self._reply(link, [self.mav.timesync_encode(int(round(t * 1e9)), msg.ts1)])
@@ -186,6 +190,8 @@ class MavlinkModule:
     def _mission_changed(self, mission_type: int, items: Sequence[MissionItemInt]) -> None:
         if mission_type == MISSION:
             self.commander.set_mission(list(items))
+        elif mission_type == FENCE:
+            self.navigator.set_fence(items)
 
     def _set_current(self, seq: int) -> bool:
         return self.navigator.set_current(seq)
@@ -246,6 +252,13 @@ class MavlinkModule:
                         built[msg_id] = telemetry.BUILDERS[msg_id](snap, self.mav)
                     self.outbox.append((link, built[msg_id]))
 
+    def send_now(self, t: float, msg_ids: Iterable[int]) -> None:
+        """These messages to every link now, from a snapshot at t (the vehicle is not stepping:
+        ``autopilot.app.compose.MavlinkPilot.idle``)."""
+        snap = self.snapshot(t, estimator=False)
+        for msg_id in msg_ids:
+            self._broadcast(telemetry.BUILDERS[msg_id](snap, self.mav))
+
     def _param_link(self) -> int:
         """Parameter dumps go to the link that asked last (ParamProtocol has one dump at a time)."""
         return self._param_peer.link if self._param_peer else GCS
@@ -260,19 +273,18 @@ class MavlinkModule:
         lat, lon, alt = frames.geodetic_map(nav.origin)(*pos)
         est = stack.estimator
         healthy = {"gyro": True, "accel": True, "mag": True, "baro": True, "gps": self.gps is not None or est is None}
+        disabled: tuple[str, ...] = ()
         ratios, accuracy, flags = (0.0, 0.0, 0.0, 0.0), (0.0, 0.0), EKF_FLAGS_OK
         if est is not None:
-            h = est.ekf.health
-            healthy.update(mag=h.mag.health.value == "ok", baro=h.baro.health.value == "ok",
-                           gps=h.gps.health.value == "ok")
+            healthy, disabled = telemetry.ekf_sensors(est)
+            flags = telemetry.ekf_flags(est, EKF_FLAGS_OK)
             if est.ekf.aligned and estimator:
                 e = est.ekf.estimate
                 inn = e.innovations
                 r = lambda k: float(inn[k].test_ratio) if k in inn else 0.0  # noqa: E731
-                ratios = (r("gps_vel"), r("gps_pos"), r("baro"), r("mag"))
+                height = "gps_hgt" if est.ekf.height_source == "gps" else "baro"  # the fused height's test
+                ratios = (r("gps_vel"), r("gps_pos"), r(height), r("mag"))
                 accuracy = (float(math.sqrt(e.cov_diag[0] + e.cov_diag[1])), float(math.sqrt(e.cov_diag[2])))
-            elif not est.ekf.aligned:
-                flags = 0
         if not v.position_valid:  # the commander's position check: no valid global position, no absolute one
             flags &= ~(M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_PRED_POS_HORIZ_ABS)
         mode: Mode = v.mode
@@ -290,7 +302,8 @@ class MavlinkModule:
             actuator_limits=limits, **_battery_fields(self.battery.estimate),
             mission_seq=nav.mission_seq, mission_total=len(self.missions.items(MISSION)),
             mission_state=nav.mission_state, mission_mode=1 if mode is Mode.MISSION else 0,
-            est_ratios=ratios, est_accuracy=accuracy, est_flags=flags)
+            est_ratios=ratios, est_accuracy=accuracy, est_flags=flags, sensors_disabled=disabled,
+            system_status=v.system_status, failsafe=v.failsafe_flags)
 
 
 def _battery_fields(b: BatteryEstimate | None) -> dict[str, float]:

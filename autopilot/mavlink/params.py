@@ -25,12 +25,14 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.actuator_check import ActuatorCheckConfig
 from autopilot.commander.config import CommanderConfig
 from autopilot.flight.battery import BatteryConfig
 from autopilot.flight.control.design import ControllerConfig
 from autopilot.flight.state_estimate import AidingConfig
 from autopilot.mavlink.config import MavlinkConfig, QgcSetupConfig
 from autopilot.navigator.config import NavigatorConfig
+from autopilot.navigator.geofence import GeofenceConfig
 from autopilot.parameters import INT32, REAL32, STRUCT, ParamDef, Value, collect
 from coax_link import wire
 
@@ -39,8 +41,8 @@ BURST = 20  # PARAM_VALUE per poll during a dump (PX4 on UDP)
 _MAV_TYPE = {INT32: mavlink.MAV_PARAM_TYPE_INT32, REAL32: mavlink.MAV_PARAM_TYPE_REAL32}
 
 # The configs whose declared parameters make up the table.
-PARAM_OWNERS: tuple[type, ...] = (ControllerConfig, AidingConfig, CommanderConfig, NavigatorConfig, BatteryConfig,
-                                   MavlinkConfig, QgcSetupConfig)
+PARAM_OWNERS: tuple[type, ...] = (ControllerConfig, AidingConfig, CommanderConfig, ActuatorCheckConfig, NavigatorConfig,
+                                   GeofenceConfig, BatteryConfig, MavlinkConfig, QgcSetupConfig)
 PARAM_DEFS: tuple[ParamDef, ...] = collect(PARAM_OWNERS)
 
 

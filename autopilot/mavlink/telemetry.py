@@ -13,6 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.failsafe import FailsafeFlags
+from autopilot.flight.estimator import SensorHealth
+from autopilot.flight.state_estimate import EkfStateSource
 from autopilot.mavlink.messages import (
     CAPABILITIES,
     FLIGHT_SW_VERSION,
@@ -35,7 +38,7 @@ SENSOR_BITS = {"gyro": S.MAV_SYS_STATUS_SENSOR_3D_GYRO, "accel": S.MAV_SYS_STATU
 CONTROL_BITS = (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
                 | S.MAV_SYS_STATUS_SENSOR_YAW_POSITION | S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
                 | S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-                | S.MAV_SYS_STATUS_AHRS | S.MAV_SYS_STATUS_SENSOR_BATTERY)
+                | S.MAV_SYS_STATUS_AHRS | S.MAV_SYS_STATUS_SENSOR_BATTERY | S.MAV_SYS_STATUS_GEOFENCE)
 PREARM_CHECK = S.MAV_SYS_STATUS_PREARM_CHECK  # 2^28: MAVSDK's is_armable
 EXTENSION_USED = S.MAV_SYS_STATUS_EXTENSION_USED  # 2^31, as PX4 sets it
 MAVLINK_VERSION = 3  # HEARTBEAT.mavlink_version, as pymavlink's heartbeat_encode sets it
@@ -74,6 +77,9 @@ class Snapshot:
     est_ratios: tuple[float, float, float, float]  # vel, pos horiz, pos vert, mag test ratios
     est_accuracy: tuple[float, float]  # pos horiz, pos vert 1-sigma, m
     est_flags: int  # ESTIMATOR_STATUS_FLAGS
+    sensors_disabled: tuple[str, ...] = ()  # keys of SENSOR_BITS present but not in use (SYS_STATUS enabled bit clear)
+    system_status: int = S.MAV_STATE_STANDBY  # HEARTBEAT's MAV_STATE (Commander.system_status)
+    failsafe: FailsafeFlags = FailsafeFlags()  # what the commander's failsafes see (SYS_STATUS health bits)
 
     @property
     def ms(self) -> int:
@@ -99,9 +105,8 @@ def _cdeg(angle_rad: float) -> float:
 
 
 def heartbeat(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
-    status = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
     return fitted(S.MAVLink_heartbeat_message, MAV_TYPE_COAXIAL, MAV_AUTOPILOT_PX4, s.base_mode, s.custom_mode,
-                  status, MAVLINK_VERSION)
+                  s.system_status, MAVLINK_VERSION)
 
 
 def attitude(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
@@ -140,15 +145,70 @@ def gps_raw_int(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
 
 
 def sys_status(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:
+    """Every sensor present; enabled unless ``sensors_disabled`` (dropped by the EKF or switched
+    off), healthy as ``sensors_healthy`` (PX4's onboard_control_sensors_present / _enabled /
+    _health)."""
     present = EXTENSION_USED | CONTROL_BITS | PREARM_CHECK
     for bit in SENSOR_BITS.values():
         present |= bit
-    health = EXTENSION_USED | CONTROL_BITS | (PREARM_CHECK if s.armable else 0)
+    enabled = present
+    for name in s.sensors_disabled:
+        enabled &= ~SENSOR_BITS[name]
+    health = EXTENSION_USED | (CONTROL_BITS & ~failsafe_unhealthy(s.failsafe)) | (PREARM_CHECK if s.armable else 0)
     for name, ok in s.sensors_healthy.items():
-        health |= SENSOR_BITS[name] if ok else 0
-    return fitted(S.MAVLink_sys_status_message, present, present, health, 0,
+        health |= SENSOR_BITS[name] if ok and not s.failsafe.simulator_link_lost else 0
+    return fitted(S.MAVLink_sys_status_message, present, enabled, health, 0,
                   known(s.battery_v, 1000, UINT16_MAX - 1, UINT16_MAX), known(s.battery_a, 100, INT16_MAX),
                   known(s.battery_remaining, 100, 100), 0, 0, 0, 0, 0, 0)
+
+
+def failsafe_unhealthy(f: FailsafeFlags) -> int:
+    """The SYS_STATUS control bits the failsafes see unhealthy: the battery at a critical level or
+    without telemetry; motor outputs with a detected motor or servo failure; XY position control
+    without a valid global position; the AHRS with an unhealthy estimator or the stack's blind
+    fallback; the geofence when breached. (The sensors all read unhealthy while the simulator
+    link is lost: ``sys_status``.)"""
+    bits = 0
+    if f.battery_warning >= 2 or f.battery_unhealthy:
+        bits |= S.MAV_SYS_STATUS_SENSOR_BATTERY
+    if f.fd_motor_failure or f.fd_servo_failure:
+        bits |= S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    if f.global_position_invalid:
+        bits |= S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+    if f.estimator_fault or f.flight_stack_fallback:
+        bits |= S.MAV_SYS_STATUS_AHRS
+    if f.geofence_breached:
+        bits |= S.MAV_SYS_STATUS_GEOFENCE
+    return bits
+
+
+def ekf_sensors(est: EkfStateSource) -> tuple[dict[str, bool], tuple[str, ...]]:
+    """(healthy, disabled) of the SYS_STATUS sensors from the EKF: a sensor is healthy when OK
+    (``EkfStateSource.sensor_health``: a gyro or accel lost, a mag, baro or gps rejected, FAILED
+    or TIMED_OUT is not) and disabled when the EKF dropped it (``sensor_failures``) or it is
+    switched off (``switched_off``)."""
+    healthy = {name: health is SensorHealth.OK for name, health in est.sensor_health().items()}
+    return healthy, est.sensor_failures + est.switched_off
+
+
+def ekf_flags(est: EkfStateSource, solution: int) -> int:
+    """ESTIMATOR_STATUS flags of the EKF given ``solution``, the flags of a healthy aided filter
+    (PX4's EKF solution status): none before alignment; the solution flags only without a fault
+    (``Ekf.fault``; PX4: filter_fault_status 0), the vertical ones only with a height source
+    (``Ekf.height_source``); ESTIMATOR_GPS_GLITCH while fused GPS samples fail their gate
+    (REJECTED or FAILED), ESTIMATOR_ACCEL_ERROR while the accel is lost."""
+    ekf = est.ekf
+    if not ekf.aligned:
+        return 0
+    flags = solution if ekf.fault() is None else 0
+    if ekf.height_source is None:
+        flags &= ~(S.ESTIMATOR_VELOCITY_VERT | S.ESTIMATOR_POS_VERT_ABS)
+    health = est.sensor_health()
+    if health["gps"] in (SensorHealth.REJECTED, SensorHealth.FAILED) and "gps" not in est.switched_off:
+        flags |= S.ESTIMATOR_GPS_GLITCH
+    if health["accel"] is not SensorHealth.OK:
+        flags |= S.ESTIMATOR_ACCEL_ERROR
+    return flags
 
 
 def extended_sys_state(s: Snapshot, mav: mavlink.MAVLink) -> mavlink.MAVLink_message:

@@ -2,27 +2,30 @@
 
 Frames: the flight stack flies in W (z up, x east, y north, origin ``origin`` on the ground);
 commands and missions come in WGS84 (altitudes AMSL, or relative to ``home`` by MAV_FRAME),
-offboard setpoints in NED about ``origin`` (the frame of LOCAL_POSITION_NED). The commander
+offboard setpoints and the geofence in NED about ``origin`` (the frame of LOCAL_POSITION_NED). The commander
 resets ``home`` to the vehicle's position on arming, as PX4 does. No sockets, no clocks: ``t``
 is the sim time (s) of the last step or activation.
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.commander.arming import Phase
 from autopilot.commander.events import Events
 from autopilot.commander.modes import Mode
 from autopilot.flight.stack import FlightStack
 from autopilot.navigator.config import NavigatorConfig
-from autopilot.navigator.feasibility import below_home
-from autopilot.navigator.land import LandMode
+from autopilot.navigator.feasibility import Waypoint, below_home, fence_refused, outside_fence, waypoints
+from autopilot.navigator.geofence import Geofence, GeofenceConfig, GfAction
+from autopilot.navigator.land import DescendMode, LandMode
 from autopilot.navigator.loiter import LoiterMode
 from autopilot.navigator.mission import MissionMode
-from autopilot.navigator.mission_item import MissionItemInt
+from autopilot.navigator.mission_item import FENCE, MISSION, MissionItemInt
 from autopilot.navigator.mode import NavigatorMode
 from autopilot.navigator.offboard import OffboardMode
 from autopilot.navigator.orbit import OrbitMode
@@ -34,13 +37,22 @@ from coax_model.frames import Home
 M = mavlink
 
 
+@functools.lru_cache(maxsize=16)
+def _ned(point: Home, origin: Home) -> tuple[float, float, float]:
+    """NED (m) of a geodetic point about origin, cached: home is checked against the fence every step."""
+    n, e, d = frames.geodetic_to_ned(point.lat_deg, point.lon_deg, point.alt_m, origin)
+    return float(n), float(e), float(d)
+
+
 class Navigator:
     """The mission and the modes of one vehicle on ``stack``; ``config`` may be replaced at any
     time (a parameter set). ``events`` gets ("reached", seq), ("current", seq) and the mission's
-    STATUSTEXTs."""
+    STATUSTEXTs. ``geofence`` holds the stored fence (``set_fence``) and its parameters."""
 
-    def __init__(self, stack: FlightStack, config: NavigatorConfig, home: Home, events: Events):
+    def __init__(self, stack: FlightStack, config: NavigatorConfig, home: Home, events: Events,
+                 geofence: GeofenceConfig = GeofenceConfig()):
         self.stack, self.config, self.events = stack, config, events
+        self.geofence = Geofence(geofence)
         self.origin = home  # W / local NED origin, fixed
         self.home = home
         self.t = 0.0
@@ -56,16 +68,18 @@ class Navigator:
             Mode.TAKEOFF: self.takeoff, Mode.HOLD: self.loiter, Mode.MISSION: self.mission,
             Mode.RETURN: ReturnMode(self), Mode.LAND: LandMode(self), Mode.OFFBOARD: self.offboard,
             Mode.POSITION: self.orbit}
+        self.descend = DescendMode(self)  # Land without a position (reported as Mode.LAND)
         self.active: NavigatorMode | None = None  # None while disarmed
 
     # --- the active mode --------------------------------------------------------------------
-    def activate(self, mode: Mode, t: float) -> None:
-        """Make ``mode`` the active one (restart it if it is already)."""
+    def activate(self, mode: Mode, t: float, descend: bool = False) -> None:
+        """Make ``mode`` the active one (restart it if it is already); ``descend``: Land is flown
+        as Descend (without a position)."""
         self.t = t
         if self.active is not None:
             self.active.on_inactive()
         self.taking_off = False
-        self.active = self.modes[mode]
+        self.active = self.descend if descend and mode is Mode.LAND else self.modes[mode]
         self.active.on_activation()
 
     def deactivate(self) -> None:
@@ -101,10 +115,44 @@ class Navigator:
         if self.items and self.active is self.mission:
             self.activate(Mode.MISSION, self.t)
 
+    def set_fence(self, items: Sequence[MissionItemInt]) -> None:
+        """An accepted fence upload ([] clears)."""
+        self.geofence.set_fence(items, self.origin)
+
     def check_upload(self, mission_type: int, items: Sequence[MissionItemInt]) -> tuple[int, str] | None:
-        """The feasibility check of a complete mission upload (``mission_transfer.Check``): a
-        waypoint below home is refused; fence and rally lists are not checked."""
-        return below_home(items, self.home) if mission_type == M.MAV_MISSION_TYPE_MISSION else None
+        """The feasibility check of a complete upload (``mission_transfer.Check``): a mission with
+        a waypoint below home or outside the geofence is refused, and a fence that leaves home,
+        the stored mission or (flying, GF_ACTION not none) the vehicle outside; rally lists are
+        not checked."""
+        if mission_type == MISSION:
+            return below_home(items, self.home) or outside_fence(self._waypoints(items), self.geofence,
+                                                                 self.home_ned())
+        if mission_type == FENCE:
+            fence = Geofence(self.geofence.config)
+            fence.set_fence(items, self.origin)
+            flying = self.stack.phase is Phase.FLYING and self.geofence.config.action != GfAction.NONE
+            vehicle = frames.enu_to_ned(self.stack.q[:3]) if flying else None
+            return fence_refused(fence, self.home_ned(), vehicle, self._waypoints(self.items))
+        return None
+
+    def fence_refuses(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> bool:
+        """A reposition to the point (NaN keeps that coordinate) leaves the geofence, and GF_ACTION
+        is neither none nor warning (PX4's ``geofence_allows_position``)."""
+        if self.geofence.config.action in (GfAction.NONE, GfAction.WARNING):
+            return False
+        point = frames.enu_to_ned(self.local(lat_deg, lon_deg, alt_amsl_m))
+        return self.geofence.leaves(point, self.home_ned()) is not None
+
+    def geofence_breach(self) -> str | None:
+        """``Geofence.breach`` of the vehicle now (the stack's position and velocity), None inside
+        or without a fence; for the commander's failsafe."""
+        if not self.geofence.active:
+            return None
+        q, qd = self.stack.q, self.stack.qd
+        return self.geofence.breach(frames.enu_to_ned(q[:3]), frames.enu_to_ned(qd[:3]), self.home_ned())
+
+    def _waypoints(self, items: Sequence[MissionItemInt]) -> list[Waypoint]:
+        return waypoints(items, self.home, self.origin, self.takeoff.takeoff_z)
 
     def start_mission(self, first_seq: int) -> None:
         """MISSION_START: the mission from item first_seq (in range), not started yet."""
@@ -142,6 +190,10 @@ class Navigator:
         self.events.emit("reached", seq)
 
     # --- frames -----------------------------------------------------------------------------
+    def home_ned(self) -> np.ndarray:
+        """Home's NED position (m) about the origin."""
+        return np.array(_ned(self.home, self.origin))
+
     def local(self, lat_deg: float, lon_deg: float, alt_m: float) -> np.ndarray:
         """W position (m) of a geodetic point; NaN lat/lon give NaN x/y, a NaN altitude NaN z."""
         h = self.home

@@ -14,7 +14,7 @@ from autopilot.logger.flight_ulog import read_flight, write_flight
 from coax_model.airframe import load_airframe
 from coax_sim import plots
 from coax_sim.cli import main as coax_sim
-from coax_sim.plot_log import add_plot_parser, plot_log, read_log
+from coax_sim.plot_log import _complete_end, add_plot_parser, plot_log, read_log
 from coax_sim.runner import fly
 
 pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
@@ -147,11 +147,14 @@ def test_a_truncated_log_plots_what_it_holds_and_says_so(logged, tmp_path, capsy
     cut are plotted, and the console and summary.md say the log is truncated."""
     _, path, _ = logged
     raw = path.read_bytes()
+    cut = len(raw) // 2
+    if _complete_end(raw[:cut]) == cut:  # half way is a message boundary: cut inside the next header
+        cut += 1
     half = tmp_path / "half.ulg"
-    half.write_bytes(raw[:len(raw) // 2])
+    half.write_bytes(raw[:cut])
     assert coax_sim(["plot", str(half), "--out", str(tmp_path / "out"), "--no-svg"]) == 0
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"{half}: truncated at byte {len(raw) // 2}: the first" in err
+    assert err.count("\n") == 1 and f"{half}: truncated at byte {cut}: the first" in err
     data, note = read_log(half)
     full = read_flight(path)
     n = len(data.t)

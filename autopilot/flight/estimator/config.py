@@ -45,6 +45,8 @@ class EkfConfig:
 
     # --- measurement noise (1-sigma per sample and axis) ---
     gps_pos_h_std_m: float = 0.3  # floor of the horizontal GPS noise (max with the fix's eph), m
+    gps_pos_v_std_m: float = 0.5  # floor of the GPS height noise (max with the fix's epv), m: the
+    # height fallback while the baro is failed (``Ekf.height_source``)
     gps_vel_std_mps: float = 0.1  # GPS velocity noise, m/s
     baro_std_m: float = 0.09  # baro height noise (1 Pa at 488 m AMSL = 0.087 m), m
     mag_std_gauss: float = 4e-3  # magnetometer noise per sample (4e-4 gauss/sqrt(Hz) at 100 Hz), gauss
@@ -67,29 +69,55 @@ class EkfConfig:
     gps_timeout_s: float = 1.0
     baro_timeout_s: float = 0.5
     mag_timeout_s: float = 0.5
+    # a gyro or accel value not delivered (NaN in the ImuSample) is held; older than this, that
+    # part of the IMU is lost and the filter faulted (25 samples at 250 Hz; PX4's sensor
+    # DataValidator times a sensor out after 40 ms, at IMU rates of 1 kHz and more), s
+    imu_timeout_s: float = 0.1
 
     # --- health (``Ekf.fault``) ---
     # Variance bounds of position (m^2) and velocity ((m/s)^2) per axis: PX4 EKF2 constrains its
     # variances to 1e6 (covariance.cpp, constrainStateVariances); beyond them the filter diverged.
     pos_var_max_m2: float = 1e6
     vel_var_max: float = 1e6
-    # A sensor whose every sample fails its innovation gate for this long makes the filter
-    # unhealthy (PX4's commander: test ratios >= 1 for 2 s is a navigation failure), s
+    # An aiding sensor whose samples keep failing their innovation gate for this long (no run
+    # of passes lasting sensor_recover_s in between) while no other one does is FAILED: tested,
+    # no longer fused (PX4's commander: test ratios >= 1 for 2 s is a navigation failure). Two
+    # failing together blame the prediction: the IMU is inconsistent (``Ekf.fault``), s
     innovation_fail_s: float = 2.0
+    # A rejection episode ends (and a FAILED sensor is fused again) when its samples pass their
+    # gate for this long in a row, s
+    sensor_recover_s: float = 1.0
+    # Two aiding sensors failing their gates together for this long (each in its episode) make
+    # the IMU inconsistent at once (PX4 resets its height after a bad vertical accel for 0.5 s), s
+    imu_inconsistent_s: float = 0.5
+    # While the accel is lost or the IMU inconsistent, and for bad_imu_probation_s after, the
+    # prediction ignores the accel (an unaccelerated vehicle) with this velocity process noise,
+    # so that baro and GPS carry the estimate (PX4's bad_acc_vertical keeps the accel with
+    # BADACC_BIAS_PNOISE = 4.9 m/s^2 per 10 ms EKF step; BADACC_PROBATION = 10 s)
+    bad_accel_noise: float = 0.49  # m/s^2/sqrt(Hz)
+    bad_imu_probation_s: float = 10.0
+    # When the IMU turns inconsistent (or a stale sensor had pulled the estimate away from the
+    # others), position, velocity and accel bias are made this uncertain (their covariance rows
+    # reset), so that the next samples pass their gates and reset the state to them (PX4 resets
+    # height and velocity to its sensors after a bad vertical accel), m, m/s, m/s^2
+    reset_pos_std_m: float = 10.0
+    reset_vel_std_mps: float = 5.0
+    reset_accel_bias_std: float = 0.3
 
     @property
     def horizon_s(self) -> float:
         """Lag of the fusion horizon behind the newest IMU sample: the largest sensor delay, s."""
         return max(self.gps_delay_s, self.baro_delay_s, self.mag_delay_s)
 
-    def process_noise_psd(self) -> np.ndarray:
-        """(N_ERROR,) diagonal power spectral density of the error-state process noise (units^2/s).
+    def process_noise_psd(self, bad_accel: bool = False) -> np.ndarray:
+        """(N_ERROR,) diagonal power spectral density of the error-state process noise (units^2/s);
+        ``bad_accel``: with ``bad_accel_noise`` on the velocity.
 
         Position is driven only through velocity, and the baro offset is constant: nothing
         absolute observes height, so a drift could not be tracked.
         """
         density = np.zeros(N_ERROR)
-        density[ERR_VEL] = self.accel_noise
+        density[ERR_VEL] = self.bad_accel_noise if bad_accel else self.accel_noise
         density[ERR_THETA] = self.gyro_noise
         density[ERR_GYRO_BIAS] = self.gyro_bias_rw
         density[ERR_ACCEL_BIAS] = self.accel_bias_rw

@@ -36,6 +36,7 @@ N_ERROR = 16
 
 
 rotation = R_from_unit_quat  # (3, 3) rotation FRD -> NED of a unit quaternion [w, x, y, z]
+NO_ACCEL = np.full(3, np.nan)  # an IMU step predicted without the accel: an unaccelerated vehicle
 
 
 @jit
@@ -63,7 +64,8 @@ def _rotate_quat(q: np.ndarray, rx: float, ry: float, rz: float, left: bool) -> 
 
 @jit
 def propagate(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: float):
-    """Advance the nominal state x in place over dt (s) with one IMU sample (FRD rad/s, m/s^2).
+    """Advance the nominal state x in place over dt (s) with one IMU sample (FRD rad/s, m/s^2;
+    an accel with a NaN, as NO_ACCEL: the specific force of an unaccelerated vehicle, -g).
 
     Returns (R, f_ned): the attitude and the bias-corrected specific force in NED (m/s^2) at the
     start of the step, which the covariance prediction linearises about.
@@ -71,9 +73,12 @@ def propagate(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, g: 
     R = rotation(x[QUAT])
     p, v, bg, ba = x[POS], x[VEL], x[GYRO_BIAS], x[ACCEL_BIAS]
     f = np.empty(3)
-    for i in range(3):
-        f[i] = (R[i, 0] * (accel[0] - ba[0]) + R[i, 1] * (accel[1] - ba[1])
-                + R[i, 2] * (accel[2] - ba[2]))
+    if accel[0] != accel[0]:
+        f[0], f[1], f[2] = 0.0, 0.0, -g
+    else:
+        for i in range(3):
+            f[i] = (R[i, 0] * (accel[0] - ba[0]) + R[i, 1] * (accel[1] - ba[1])
+                    + R[i, 2] * (accel[2] - ba[2]))
     for i in range(3):
         a = f[i] + (g if i == 2 else 0.0)
         p[i] += v[i] * dt + 0.5 * a * dt * dt
@@ -89,10 +94,14 @@ def predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, d
 
     A is sparse (dp/dv = I, dv/dtheta = -[f_ned x], dv/dba = -R, dtheta/dbg = -R), so F P F^T is
     applied as in-place row then column operations, ordered so each reads rows/columns not yet
-    changed. Q = diag(psd) dt (psd: (N_ERROR,) from EkfConfig.process_noise_psd).
+    changed. Q = diag(psd) dt (psd: (N_ERROR,) from EkfConfig.process_noise_psd). Without the
+    accel (NO_ACCEL) the velocity depends on neither attitude nor accel bias (dv/dtheta = dv/dba = 0).
     """
     R, f = propagate(x, gyro, accel, dt, g)
-    S = np.array([[0.0, -f[2], f[1]], [f[2], 0.0, -f[0]], [-f[1], f[0], 0.0]])
+    if accel[0] != accel[0]:
+        S, Ra = np.zeros((3, 3)), np.zeros((3, 3))
+    else:
+        S, Ra = np.array([[0.0, -f[2], f[1]], [f[2], 0.0, -f[0]], [-f[1], f[0], 0.0]]), R
     ip, iv, ith, ibg, iba = ERR_POS.start, ERR_VEL.start, ERR_THETA.start, ERR_GYRO_BIAS.start, ERR_ACCEL_BIAS.start
     n = P.shape[0]
     for j in range(n):  # rows: P <- F P
@@ -101,7 +110,7 @@ def predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, d
         for i in range(3):
             acc = 0.0
             for k in range(3):
-                acc += S[i, k] * P[ith + k, j] + R[i, k] * P[iba + k, j]
+                acc += S[i, k] * P[ith + k, j] + Ra[i, k] * P[iba + k, j]
             P[iv + i, j] -= dt * acc
         for i in range(3):
             acc = 0.0
@@ -114,7 +123,7 @@ def predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, d
         for i in range(3):
             acc = 0.0
             for k in range(3):
-                acc += S[i, k] * P[j, ith + k] + R[i, k] * P[j, iba + k]
+                acc += S[i, k] * P[j, ith + k] + Ra[i, k] * P[j, iba + k]
             P[j, iv + i] -= dt * acc
         for i in range(3):
             acc = 0.0
@@ -152,3 +161,13 @@ def inject(x: np.ndarray, dx: np.ndarray) -> None:
         ba[i] += dba[i]
     x[BARO_OFFSET] += dx[ERR_BARO_OFFSET]
     _rotate_quat(x[QUAT], dth[0], dth[1], dth[2], True)
+
+
+@jit
+def has_nan(v: np.ndarray) -> bool:
+    """v (any shape) holds a NaN: an IMU vector not updated in its tick (the simulator link's
+    cleared fields_updated group)."""
+    for x in v.flat:
+        if x != x:
+            return True
+    return False

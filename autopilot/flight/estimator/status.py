@@ -15,6 +15,7 @@ class SensorHealth(enum.Enum):
     """Health of one aiding sensor, as a commander or SYS_STATUS reads it."""
     OK = "ok"  # last sample passed its innovation gate
     REJECTED = "rejected"  # last sample failed its innovation gate
+    FAILED = "failed"  # dropped: failing its gate alone for EkfConfig.innovation_fail_s, or stale; tested, not fused
     TIMED_OUT = "timed_out"  # no usable sample for longer than the sensor's timeout (or never)
 
 
@@ -43,17 +44,19 @@ class SensorStatus:
 
 @dataclass(frozen=True)
 class EkfHealth:
-    """Alignment flag, per-sensor status and the filter's fault (``Ekf.fault``: why it is
-    unhealthy, None if it is not); `ok` when aligned, without a fault and every sensor OK."""
+    """Alignment flag, per-sensor status, the IMU parts lost and the filter's fault
+    (``Ekf.fault``: why it is unhealthy, None if it is not); `ok` when aligned, without a fault,
+    with the whole IMU and every aiding sensor OK."""
     aligned: bool
     gps: SensorStatus
     baro: SensorStatus
     mag: SensorStatus
     fault: str | None = None
+    imu_lost: tuple[str, ...] = ()  # "gyro", "accel": no value for EkfConfig.imu_timeout_s (held)
 
     @property
     def ok(self) -> bool:
-        return (self.aligned and self.fault is None
+        return (self.aligned and self.fault is None and not self.imu_lost
                 and all(s.health is SensorHealth.OK for s in (self.gps, self.baro, self.mag)))
 
 

@@ -17,7 +17,7 @@ from sitl.core import SimulatorCore
 M = mavlink
 AF = load_airframe()
 OK = (M.MAV_RESULT_ACCEPTED, "")
-INERT = ("COM_OBL_RC_ACT", "NAV_DLL_ACT", "COM_DL_LOSS_T", "COM_RC_IN_MODE")
+INERT = ("COM_OBL_RC_ACT", "COM_RC_IN_MODE")
 
 
 class Flight:

@@ -38,7 +38,7 @@ def test_offboard_loss_switches_to_hold_after_com_of_loss_t(loss_s):
     assert loop.run(5.0, lambda lp: c.mode is Mode.HOLD)
     assert loss_s < loop.t - t_last <= loss_s + 0.02  # sim time, not before
     assert loop.kinds("mode")[-1] is Mode.HOLD
-    lost = (M.MAV_SEVERITY_WARNING, "Offboard setpoints lost: switching to Hold")
+    lost = (M.MAV_SEVERITY_WARNING, "Failsafe: offboard setpoints lost: holding")
     assert loop.kinds("statustext")[n_warnings:] == [lost]
     p = loop.pos.copy()
     loop.run(3.0)

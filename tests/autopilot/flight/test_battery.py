@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from autopilot.flight.battery import BatteryConfig, BatteryEstimator
+from autopilot.flight.battery import BatteryConfig, BatteryEstimator, BatteryWarning
 from autopilot.parameters import declared
 from coax_model.airframe import load_airframe
 from coax_model.dynamics import hover_input
@@ -114,5 +114,16 @@ def test_parameters_are_px4s_battery_calibration():
     assert set(defs) == {"BAT_N_CELLS", "BAT_V_CHARGED", "BAT_V_EMPTY", "BAT_V_LOAD_DROP", "BAT_CAPACITY",
                          "BAT_R_INTERNAL", "BAT_LOW_THR", "BAT_CRIT_THR", "BAT_EMERGEN_THR"}
     assert {d.group for d in defs.values()} == {"Battery Calibration"}
-    assert {n for n, d in defs.items() if d.inert} == {"BAT_LOW_THR", "BAT_CRIT_THR", "BAT_EMERGEN_THR"}
+    assert not any(d.inert for d in defs.values())  # the thresholds drive the battery failsafe
+    assert [defs[n].default for n in ("BAT_LOW_THR", "BAT_CRIT_THR", "BAT_EMERGEN_THR")] == [0.15, 0.07, 0.05]  # PX4's
     assert [defs[n].default for n in ("BAT_N_CELLS", "BAT_CAPACITY", "BAT_R_INTERNAL")] == [3, 5000.0, 0.08]
+
+
+@pytest.mark.parametrize("remaining, level", [(0.5, BatteryWarning.NONE), (0.14, BatteryWarning.LOW),
+                                              (0.06, BatteryWarning.CRITICAL), (0.04, BatteryWarning.EMERGENCY)])
+def test_the_warning_level_is_the_state_of_charge_below_px4s_thresholds(remaining, level):
+    """BAT_LOW_THR 0.15, BAT_CRIT_THR 0.07, BAT_EMERGEN_THR 0.05 (PX4's Battery::determineWarning)."""
+    est = BatteryEstimator()
+    assert est.warning is BatteryWarning.NONE  # no sample yet
+    est.estimate = dataclasses.replace(est.update(BatterySample(0.0, 12.0, 1.0, 0.0, 1.0)), remaining=remaining)
+    assert est.warning is level

@@ -1,7 +1,8 @@
 """The EKF's health verdict (``Ekf.fault``) and what the position check reads from it (the time
-since the last fused GPS sample, eph): a clean flight is healthy throughout; a non-finite state,
-a variance beyond its bound or a sensor whose every sample fails its gate for
-``innovation_fail_s`` make it unhealthy, each with its reason."""
+since the last fused GPS sample, eph): a clean flight is healthy throughout; a non-finite state
+or a variance beyond its bound make it unhealthy, each with its reason; a sensor whose every
+sample fails its gate for ``innovation_fail_s`` is FAILED, not a fault (the filter flies on
+without it; more in test_ekf_sensor_failures.py)."""
 from __future__ import annotations
 
 import math
@@ -10,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from autopilot.flight.estimator import Ekf
+from autopilot.flight.estimator import Ekf, SensorHealth
 from autopilot.flight.estimator.kernels import ERR_VEL
 from coax_model.samples import GpsSample, ImuSample
 from tests.autopilot.flight.ekf_helpers import (
@@ -56,14 +57,16 @@ def test_a_clean_flight_is_healthy_and_gps_aided_throughout(flight):
     assert max(eph for _, _, eph in log) < 1.0
 
 
-def test_gps_rejected_for_innovation_fail_s_is_a_fault(flight):
+def test_gps_rejected_for_innovation_fail_s_is_failed_not_a_fault(flight):
     sensors = map_samples(simulate_sensors(flight, SENSORS, seed=2),
                           lambda s: shift_gps(s, np.array([50.0, 0.0, 0.0]))
                           if isinstance(s, GpsSample) and s.t >= JUMP_AT else s)
-    faults = {}
-    feed(sensors, probe=lambda t, e: faults.setdefault(round(t, 3), e.fault()))
-    assert faults[round(JUMP_AT + 1.5, 3)] is None  # rejected, not yet for 2 s
-    assert faults[round(JUMP_AT + 2.5, 3)] == "gps rejected for 2 s"
+    log = {}
+    ekf = feed(sensors, probe=lambda t, e: log.setdefault(round(t, 3), (e.fault(), e.health.gps.health)))
+    assert log[round(JUMP_AT + 1.5, 3)] == (None, SensorHealth.REJECTED)  # rejected, not yet for 2 s
+    assert log[round(JUMP_AT + 2.5, 3)] == (None, SensorHealth.FAILED)
+    assert {fault for fault, _ in log.values()} == {None}
+    assert ekf.since_fused("gps") == pytest.approx(flight.t[-1] - JUMP_AT, abs=0.3)  # no aiding since
 
 
 def test_a_lost_gps_is_no_fault_but_no_aiding(flight):
@@ -86,11 +89,12 @@ def test_a_variance_beyond_its_bound_is_a_fault(flight):
     assert ekf.fault() == "velocity variance too large" and log[-1][1] > 0.05
 
 
-def test_a_non_finite_imu_sample_breaks_the_filter(flight):
+def test_an_infinite_imu_sample_breaks_the_filter(flight):
+    """(NaN is "not updated", held: test_ekf_sensor_failures.py; inf is a value.)"""
     sensors = simulate_sensors(flight, SENSORS, seed=2)
     ekf = feed(sensors, until=5.0)
     assert ekf.finite() and ekf.fault() is None
     last = sensors.steps[int(5.0 * 250)][0]
-    ekf.handle(ImuSample(last.t + 0.004, last.accel_frd, np.full(3, np.nan)))  # a gyro gone NaN
+    ekf.handle(ImuSample(last.t + 0.004, last.accel_frd, np.full(3, np.inf)))  # a gyro gone infinite
     assert not ekf.finite()
     assert ekf.fault() == "state not finite" and not ekf.health.ok

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pyulog import ULog
 
+from autopilot.commander.failsafe import FLAG_NAMES, FailsafeFlags
 from autopilot.commander.modes import Mode
 from autopilot.flight.estimator.kernels import BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT
 from autopilot.flight.estimator.status import EkfHealth, Estimate, Innovation, SensorHealth, SensorStatus
@@ -26,7 +27,7 @@ PER_STEP = ("vehicle_local_position_groundtruth", "vehicle_attitude_groundtruth"
             "vehicle_local_position", "vehicle_attitude", "coax_state_estimate", "trajectory_setpoint",
             "coax_reference", "coax_actuator_command", "coax_actuator_applied")
 LIVE_ONLY = ("estimator_states", "estimator_innovations", "estimator_innovation_variances",
-             "estimator_innovation_test_ratios", "sensor_mag", "coax_hinge_encoder", "battery_status")
+             "estimator_innovation_test_ratios", "sensor_mag", "coax_hinge_encoder", "battery_status", "failsafe_flags")
 
 
 def f32(a) -> np.ndarray:
@@ -203,3 +204,18 @@ def test_live_recorder_estimator_mag_encoders_params_text(tmp_path):
     assert np.isnan(got.truth).all() and got.truth.shape == (5, 18)
     np.testing.assert_array_equal(got.ekf.t, np.arange(5) / 10)
     np.testing.assert_array_equal(got.mag[:, 3], f32([0.4] * 5))
+
+
+def test_failsafe_flags_are_written_on_a_change_and_once_a_second(tmp_path):
+    """PX4's failsafe_flags topic (our FailsafeFlags fields, uint8_t): a row when a flag changes,
+    else one per FAILSAFE_FLAGS_PERIOD_S (1 s), not one per step."""
+    path = tmp_path / "autopilot.ulg"
+    calm, lost = FailsafeFlags(), FailsafeFlags(gcs_connection_lost=True, battery_warning=2)
+    with FlightUlog(path, {}, {}, airframe=AF) as log:
+        for k in range(1000):  # 4 s at 250 Hz, the link lost from 2.5 s
+            log.failsafe(k * 0.004, lost if k >= 625 else calm)
+    d = next(d.data for d in ULog(str(path)).data_list if d.name == "failsafe_flags")
+    np.testing.assert_array_equal(d["timestamp"], [0, 1_000_000, 2_000_000, 2_500_000, 3_500_000])
+    np.testing.assert_array_equal(d["gcs_connection_lost"], [0, 0, 0, 1, 1])
+    np.testing.assert_array_equal(d["battery_warning"], [0, 0, 0, 2, 2])
+    assert [f.split("[")[0] for f in d if f != "timestamp"] == list(FLAG_NAMES)

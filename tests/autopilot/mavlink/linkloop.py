@@ -3,10 +3,12 @@ pymavlink packs, the vehicle's parser parses and back), the plant is SimulatorCo
 flies on the true state (no sensors; its battery samples go to the module as over the simulator
 link) or, with ``estimator="ekf"``, on its EKF fed the simulated sensors as quantised for the
 wire. Sim time only. An accepted MAV_CMD_INJECT_FAILURE reaches the core as over the simulator
-link: applied from the next step."""
+link: applied from the next step. ``heartbeat_hz`` > 0: the GCS sends a HEARTBEAT (MAV_TYPE_GCS)
+at that rate of sim time, from the next step (set it to 0 to stop them: a lost data link)."""
 from __future__ import annotations
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.app.compose import build_vehicle
 from autopilot.mavlink.link import GCS
@@ -16,10 +18,11 @@ from coax_model.airframe import load_airframe
 from sitl.core import SimulatorCore
 
 AF = load_airframe()
+M = mavlink
 
 
 class LinkLoop:
-    def __init__(self, params_path=None, gcs_ids=(245, 190), estimator="truth", seed=0):
+    def __init__(self, params_path=None, gcs_ids=(245, 190), estimator="truth", seed=0, heartbeat_hz=0.0):
         self.core = SimulatorCore(AF, seed=seed, sensors=estimator == "ekf")
         self.params = ParamStore(path=params_path)
         self.vehicle, self.module = build_vehicle(AF, self.params, estimator=estimator, home=self.core.home)
@@ -27,6 +30,9 @@ class LinkLoop:
         self.gcs_parser = wire.new_mavlink(*gcs_ids)
         self.vehicle_parser = wire.new_mavlink(1, 1)
         self.received: list = []  # (t, link, message) as the GCS parsed them
+        self.heartbeat_hz = heartbeat_hz
+        self._next_heartbeat = 0.0  # sim time of the GCS's next HEARTBEAT, s
+        self.last_heartbeat: float | None = None  # ... of its last one
 
     @property
     def t(self) -> float:
@@ -46,6 +52,9 @@ class LinkLoop:
     def step(self) -> None:
         core, t = self.core, self.core.t
         stack = self.vehicle.stack
+        if self.heartbeat_hz > 0 and t >= self._next_heartbeat - 1e-9:
+            self.send(self.gcs.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE))
+            self.last_heartbeat, self._next_heartbeat = t, t + 1.0 / self.heartbeat_hz
         for s in wire.quantize_samples(core.sensor_step(want_truth=False)[0]):  # as over the link
             self.module.observe(s)
             if stack.estimator is not None:

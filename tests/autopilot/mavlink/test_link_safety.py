@@ -85,24 +85,28 @@ def test_gps_lost_in_flight_lands_after_ekf2_noaid_tout():
     assert command(loop, M.MAV_CMD_DO_REPOSITION, -1, 1) == (REJECTED, ["Reposition denied: no valid global position"])
     assert loop.vehicle.stack.arming.phase.value == "landing"  # the landing goes on
     assert loop.run(20.0, until=lambda lp: not lp.vehicle.armed)
-    # landed where the dead-reckoned estimate was: about 1 m of drift in the 6 s without GPS
+    # Descend: level, ignoring the horizontal estimate; it drifts under 1 m in the 6 s without GPS
     assert abs(loop.pos()[2] - AF.rest_height) < 0.05 and np.linalg.norm(loop.pos()[:2] - xy) < 2.0
     assert (M.MAV_SEVERITY_INFO, "Landed: disarmed") in texts(loop, t_off)
 
 
-def test_gps_rejected_for_two_seconds_makes_the_estimator_unhealthy_and_lands():
+def test_gps_rejected_for_two_seconds_is_dropped_not_followed_and_the_vehicle_descends():
+    """A GPS 50 m off: its fixes fail their gate, it is declared FAILED after 2 s (not an EKF
+    fault: the filter dead-reckons), the position goes invalid EKF2_NOAID_TOUT after the last
+    fused fix, and the vehicle descends where it is, never towards the false fix."""
     loop = hovering()
+    xy = loop.pos()[:2]
     stack = loop.vehicle.stack
     handle = stack.handle
     stack.handle = lambda s: handle(shift_gps(s, np.array([50.0, 0.0, 0.0])) if isinstance(s, GpsSample) else s)
     t_jump = loop.t
-    assert loop.run(4.0, until=lambda lp: lp.vehicle.mode is Mode.LAND)
-    # 2 s after the first rejected fix's valid time (0.12 s before it came; fixes at 5 Hz)
-    assert 2.0 - 0.12 <= loop.t - t_jump <= 2.0 - 0.12 + 0.2 + 0.01
-    why = "Failsafe: EKF gps rejected for 2 s: landing"
-    assert texts(loop, t_jump) == [(M.MAV_SEVERITY_CRITICAL, why)]
-    assert loop.run(20.0, until=lambda lp: not lp.vehicle.armed)
-    assert abs(loop.pos()[2] - AF.rest_height) < 0.05
+    assert loop.run(7.0, until=lambda lp: lp.vehicle.mode is Mode.LAND)
+    assert stack.estimator_fault is None and "gps" in stack.estimator.sensor_failures
+    # EKF2_NOAID_TOUT (5 s) after the last fused fix's valid time (0.12 s before it came; fixes at 5 Hz)
+    assert 5.0 - 0.12 - 0.2 - 0.01 <= loop.t - t_jump <= 5.0 - 0.12 + 0.01
+    assert texts(loop, t_jump)[-1] == (M.MAV_SEVERITY_CRITICAL, "Failsafe: no valid global position: landing")
+    assert loop.run(30.0, until=lambda lp: not lp.vehicle.armed)
+    assert abs(loop.pos()[2] - AF.rest_height) < 0.05 and np.linalg.norm(loop.pos()[:2] - xy) < 2.0
 
 
 def test_an_unhealthy_estimator_fails_the_preflight_check():

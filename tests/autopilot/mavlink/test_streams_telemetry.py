@@ -67,7 +67,7 @@ def snapshot(**kw):
                 actuators=np.array([0.1, -0.2, 60.0, 61.0]), actuator_limits=np.array([0.5, 0.5, 90.0, 90.0]),
                 battery_v=15.6, battery_a=20.0, battery_remaining=0.8, battery_used_mah=1000.0, mission_seq=2,
                 mission_total=5, mission_state=3, mission_mode=1, est_ratios=(0.1, 0.2, 0.3, 0.4),
-                est_accuracy=(0.1, 0.05), est_flags=1)
+                est_accuracy=(0.1, 0.05), est_flags=1, system_status=M.MAV_STATE_ACTIVE)
     base.update(kw)
     return telemetry.Snapshot(**base)
 

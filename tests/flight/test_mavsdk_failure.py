@@ -1,0 +1,63 @@
+"""MAVSDK's Failure plugin against the SITL pair (coax-sitl + coax-autopilot, EKF in the loop, speed
+factor 10), through gcs_scripts/inject_failure.py: with SYS_FAILURE_EN = 0 an injection is refused
+and nothing is applied (DENIED by the vehicle with its STATUSTEXT, or DISABLED by MAVSDK itself if
+its own read of SYS_FAILURE_EN, started when the plugin is created, came back first:
+docs/failures.md, "From MAVSDK"); after the script sets it to 1, an airspeed failure is UNSUPPORTED
+with the vehicle's reason, and GPS off / ok in flight are injected: the vehicle says so
+(STATUSTEXT) and the simulator applies and logs them (truth-log events). Deadlines in sim time
+(the script's); the subprocess timeout is a wall-clock backstop only."""
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+
+from autopilot.commander.commander import FAILURE_DISABLED
+from coax_sim.launcher import Pair
+from sitl.truth_log import TRUTH_FILE, read_truth
+
+pytestmark = pytest.mark.slow  # starts the SITL processes and flies
+
+INSTANCE = 27  # no other test's
+SPEED_FACTOR = 10.0
+EVERY_S = 2.0  # sim s between the GPS off and on
+
+
+def statustexts(tlog):
+    conn = mavutil.mavlink_connection(str(tlog))
+    return iter(lambda: conn.recv_match(type="STATUSTEXT"), None)
+
+
+def inject(pair, *argv):
+    cmd = [sys.executable, "-m", "gcs_scripts.inject_failure", "--url", pair.mavsdk_url, *argv]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
+def test_the_failure_plugin_is_gated_answered_and_applied(tmp_path):
+    sim = tmp_path / "sitl"
+    with Pair(sim, instance=INSTANCE, speed_factor=SPEED_FACTOR, params_file=tmp_path / "params.json") as pair:
+        off = inject(pair, "--alt", "0", "gps:off")
+        on = inject(pair, "--enable", "--alt", "2", "--before", "1", "--every", str(EVERY_S), "--after", "2",
+                    "airspeed:off", "gps:off", "gps:ok")
+    (answer,) = re.findall(r"inject gps off: (\w+)", off.stdout)
+    assert off.returncode == 1 and answer in ("DENIED", "DISABLED"), off.stdout + off.stderr
+    assert f"FAILED: not injected: gps off ({answer})" in off.stderr
+    denied = [m.text for m in statustexts(sim / "gcs.tlog") if m.text == FAILURE_DISABLED]
+    assert len(denied) == (answer == "DENIED")  # the vehicle's reason, sent with its DENIED
+    log = on.stdout
+    assert on.returncode == 1 and "FAILED: not injected: airspeed off (UNSUPPORTED)" in on.stderr, log
+    for line in ("SYS_FAILURE_EN = 1", "inject airspeed off: UNSUPPORTED",
+                 "vehicle: SENSOR_AIRSPEED: the vehicle has no airspeed sens",  # STATUSTEXT's 50 bytes
+                 "inject gps off: SUCCESS",
+                 "vehicle: Failure injected: gps off", "inject gps ok: SUCCESS", "vehicle: Failure injected: gps ok",
+                 "landed and disarmed"):
+        assert line in log, line
+    truth = read_truth(sim / TRUTH_FILE)
+    events = [(t, re.sub(r" at t = .*", "", text)) for t, text in truth.events]
+    assert [text for _, text in events] == ["failure injected: gps off", "failure injected: gps ok"]  # nothing else
+    (t_off, _), (t_ok, _) = events
+    assert EVERY_S <= t_ok - t_off < EVERY_S + 0.5  # the script's sim-time spacing, plus the round trips
+    k = int(np.searchsorted(truth.t, t_off))
+    assert truth.state[k, 2] - truth.state[0, 2] > 1.5  # injected in flight, near the 2 m of the takeoff

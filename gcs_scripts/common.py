@@ -14,6 +14,10 @@ seconds expires when
 - sim time has not advanced for ``STALL_WALL_S`` wall seconds (a dead simulator or link).
 So a script never hangs. Only the connection waits (before any sim time exists) are wall time.
 
+A phase the vehicle takes over while armed (a failsafe's mode change: GPS lost in a mission ->
+LAND) fails the script, but only after it has watched the vehicle land and disarm (at most
+``WATCH_DOWN_SIM_S``), so the flight's end is in the logs and the message says where it landed.
+
 Every script exits through :func:`main`: 0 on success, 1 on any failure or expired deadline,
 130 on Ctrl-C, always with ``os._exit`` (MAVSDK calls run in executor threads that a normal
 interpreter exit would wait for).
@@ -60,6 +64,7 @@ WAYPOINT_SIM_S = 2.0  # extra per waypoint for a vehicle that stops at each (res
 ALT_TOL_M = 0.3  # takeoff counts as done within this of the target altitude
 PROGRESS_SIM_S = 2.0  # one progress line per this much sim time
 ACCEPTANCE_M = 0.3  # default waypoint acceptance radius, m
+WATCH_DOWN_SIM_S = 90.0  # a vehicle that took over (a failsafe) is watched this long to see it land
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -259,17 +264,32 @@ class Drone:
 
     async def wait_until(self, done: Callable[[], bool], sim_s: float, what: str,
                          abort: Callable[[], str | None] | None = None) -> None:
-        """Until done() holds; FlightError if abort() gives a reason first, DeadlineError when a
-        deadline of sim_s sim seconds expires."""
+        """Until done() holds; FlightError if abort() gives a reason first (the vehicle, still
+        armed, watched down first: ``_watch_down``), DeadlineError when a deadline of sim_s sim
+        seconds expires."""
         deadline = self.clock.deadline(sim_s, what)
         while not done():
             reason = abort() if abort else None
             if reason:
-                raise FlightError(f"{what}: {reason}; {self.summary()}")
+                raise FlightError(f"{what}: {reason}; {self.summary()}{await self._watch_down()}")
             reason = deadline.expired()
             if reason:
                 raise DeadlineError(f"{reason}; {self.summary()}")
             await self._next_update()
+
+    async def _watch_down(self) -> str:
+        """After the vehicle took a phase over (a failsafe's mode change, say) while armed: wait
+        until it is on the ground and disarmed, at most WATCH_DOWN_SIM_S sim s, so the flight's
+        end is seen, not cut off by the script's exit; what happened, as a sentence to append."""
+        if self.state.armed is False:
+            return ""
+        self.log(f"the vehicle took over ({self.state.mode.name}): watching it until it lands and disarms")
+        try:
+            await self.wait_until(lambda: self.state.landed == LandedState.ON_GROUND and self.state.armed is False,
+                                  WATCH_DOWN_SIM_S, "watch the vehicle land")
+        except FlightError as e:
+            return f"; then: {e}"
+        return f"; then it landed and disarmed: {self.summary()}"
 
     async def call(self, request: Awaitable, what: str, sim_s: float = CMD_SIM_S) -> Any:
         """Await a MAVSDK request under a deadline; its MavsdkError becomes a FlightError."""

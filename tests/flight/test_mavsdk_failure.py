@@ -61,3 +61,24 @@ def test_the_failure_plugin_is_gated_answered_and_applied(tmp_path):
     assert EVERY_S <= t_ok - t_off < EVERY_S + 0.5  # the script's sim-time spacing, plus the round trips
     k = int(np.searchsorted(truth.t, t_off))
     assert truth.state[k, 2] - truth.state[0, 2] > 1.5  # injected in flight, near the 2 m of the takeoff
+
+
+def test_gps_lost_in_the_mavsdk_square_mission_descends_lands_and_disarms_within_60_s(tmp_path):
+    """PX4's failsafe CI case on the demo path (`coax-sim fly square --mode split --via mavsdk
+    --estimator ekf --fault t=30:gps:off`): the GPS goes off mid-mission; the commander's Descend
+    (reported as LAND) takes the mission over, the script sees it, watches the vehicle down and
+    fails; the vehicle lands and disarms within 60 s (sim) of the failure, near where it was."""
+    from coax_sim.via_mavsdk import fly_via_mavsdk
+    from sitl.fault_schedule import parse_faults
+
+    t_fault = 30.0
+    m, data = fly_via_mavsdk("square", out_dir=tmp_path, instance=INSTANCE + 3, estimator="ekf",
+                             faults=parse_faults([f"t={t_fault}:gps:off"]), say=lambda *_: None)
+    script = (tmp_path / "gcs_script.log").read_text()
+    assert m["script_exit_code"] == 1 and "left MISSION for LAND" in script and "then it landed and disarmed" in script
+    assert m["landed"] and m["disarmed"]
+    truth = read_truth(tmp_path / TRUTH_FILE)
+    armed_t = truth.t[truth.armed]
+    assert t_fault < armed_t[-1] < t_fault + 60.0
+    at_fault = truth.state[np.searchsorted(truth.t, t_fault), :2]
+    assert np.linalg.norm(truth.state[-1, :2] - at_fault) < 5.0  # Descend: level, no position: it drifts a little

@@ -8,11 +8,13 @@ from pathlib import Path
 
 from autopilot.app.cli import PROG as AUTOPILOT
 from autopilot.flight.control.design import ControllerConfig
+from autopilot.mavlink.sysid_policy import parse_sysids
 from autopilot.parameters import param_values
 from coax_cli.command import run_command
 from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS, add_estimator_flag
 from coax_cli.instance import check_free
 from coax_cli.logdir import check_log_dir
+from coax_cli.signing_key import read_key_file
 from coax_model.airframe import load_airframe
 from coax_model.airframes.presets import PRESETS
 from coax_sim.metrics import fault_summary, goal_report
@@ -149,6 +151,11 @@ def _add_run(sub) -> None:
     p.add_argument("--sensor-preset", choices=tuple(PRESETS), default="paper")
     p.add_argument("--log-dir", metavar="DIR", help="where both processes log (default runs/sitl-<instance>)")
     p.add_argument("--gcs-host", default="127.0.0.1", help="address the GCS/API links bind to (0.0.0.0: all)")
+    p.add_argument("--allow-sysid", metavar="LIST",
+                   help="comma-separated MAVLink system ids (1..255) the vehicle hears (passed on to coax-autopilot; "
+                        "default: any)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key file (64 hex characters, chmod 600), passed on to coax-autopilot")
     add_fault_flag(p, "Passed on to coax-sitl")
     p.set_defaults(func=_run)
 
@@ -160,6 +167,12 @@ def _run(args: argparse.Namespace) -> int:
     from coax_sim.launcher import Pair
 
     faults = fault_flags(args.fault)
+    autopilot_args: tuple[str, ...] = ()  # the flags passed on to coax-autopilot
+    if args.allow_sysid is not None:  # checked here: a bad LIST stops before any process starts
+        autopilot_args = ("--allow-sysid", ",".join(map(str, sorted(parse_sysids(args.allow_sysid)))))
+    if args.signing_key:  # checked here: a bad key file stops before any process starts
+        read_key_file(args.signing_key)
+        autopilot_args += ("--signing-key", str(Path(args.signing_key).resolve()))
     check_free(args.instance, *INSTANCE_USERS)
     out = check_log_dir(args.log_dir or f"runs/sitl-{args.instance}")
     stop = []
@@ -167,7 +180,7 @@ def _run(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: stop.append(1))
     with Pair(out, instance=args.instance, speed_factor=args.speed_factor, seed=args.seed, airframe=args.airframe,
               autopilot_airframe=args.autopilot_airframe, sensor_preset=args.sensor_preset,
-              gcs_host=args.gcs_host, sim_args=tuple(fault_argv(faults))) as pair:
+              gcs_host=args.gcs_host, sim_args=tuple(fault_argv(faults)), autopilot_args=autopilot_args) as pair:
         print(f"coax-sitl vehicle {args.instance + 1} running (speed factor {args.speed_factor:g}; logs in {out})")
         print(f"  QGroundControl: automatic on {pair.gcs_url}")
         print(f"  MAVSDK:         {pair.mavsdk_url}")

@@ -12,6 +12,7 @@ from coax_cli.command import InputError, run_command
 from coax_cli.flight_flags import CONTROLLER_FLAGS, DESIGN_FLAGS, SCENARIO_FLAGS, add_estimator_flag
 from coax_cli.instance import claim_instance
 from coax_cli.logdir import check_log_dir
+from coax_cli.signing_key import read_key_file
 from coax_model.airframe import load_airframe
 
 PROG = "coax-autopilot"
@@ -56,13 +57,18 @@ def _fly(args: argparse.Namespace) -> int:
     from autopilot.logger.flight_log import AutopilotLog, SensorLog
     from autopilot.mavlink.link import GCS
     from autopilot.mavlink.params import ParamStore, default_params_path
+    from autopilot.mavlink.sysid_policy import SysidPolicy, ignoring_text, parse_sysids
     from autopilot.mavlink.udp import UdpEndpoint, open_links
     from coax_link.wire import TCP_BASE_PORT
     from coax_model.frames import Home
     from coax_sim.scenarios import ScenarioDriver, build_script, ground_position
 
+    policy = SysidPolicy(None if args.allow_sysid is None else parse_sysids(args.allow_sysid))
     if args.log_dir:
         check_log_dir(args.log_dir)
+    if args.signing_key and args.scenario:
+        raise InputError("--signing-key signs the MAVLink vehicle's links: a --scenario flight has none")
+    key = read_key_file(args.signing_key) if args.signing_key else None
     af = load_airframe(args.airframe)
     sim = args.sim or f"tcp:127.0.0.1:{TCP_BASE_PORT + args.instance}"
     proto, _, hostport = sim.partition(":")
@@ -81,6 +87,11 @@ def _fly(args: argparse.Namespace) -> int:
 
     def warn(text: str) -> None:  # a log write failed (called once per log, from its flusher thread)
         pilot.notify(mavlink.MAV_SEVERITY_WARNING, text)
+
+    def ignoring(sysid: int) -> None:  # the first message of a system id not in --allow-sysid
+        print(f"coax-autopilot: {ignoring_text(sysid)}", flush=True)
+        pilot.notify(mavlink.MAV_SEVERITY_WARNING, ignoring_text(sysid))
+    policy.on_first = ignoring
     if args.scenario:
         script = build_script(args.scenario, ground_position(af), SCENARIO_FLAGS.build(args))
 
@@ -92,12 +103,15 @@ def _fly(args: argparse.Namespace) -> int:
         store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
         vehicle = Vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
         module = vehicle.module
+        if key is not None:  # replaces the stored key (and is stored)
+            print(f"coax-autopilot: {module.signing.set_key(key)}", flush=True)
         if args.log_dir:  # the GCS link's traffic, both ways, as QGroundControl records it (wall-clock stamps)
             from autopilot.logger.tlog import TlogWriter
             tlog = TlogWriter(Path(args.log_dir) / "gcs.tlog", on_write_error=warn)
             tap = lambda link, data: tlog.write(data, time.time_ns() // 1000) if link == GCS else None  # noqa: E731
         try:
-            endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host, tap=tap)
+            endpoints = open_links(args.instance, module.sysid, module.compid, host=args.gcs_host, tap=tap,
+                                   policy=policy)
         except OSError as e:  # a port taken by another program (coax-autopilot holds its instance's claim)
             raise InputError(f"cannot open the GCS and API links: {e.strerror or e}") from None
         pilot = MavlinkPilot(vehicle, endpoints)
@@ -109,6 +123,7 @@ def _fly(args: argparse.Namespace) -> int:
         ulog = FlightUlog(Path(args.log_dir) / "autopilot.ulg", values, info, airframe=af, on_write_error=warn)
         if not args.scenario:
             store.subscribe(ulog.param)
+            module.signing.on_drops = ulog.signing
         log = AutopilotLog(sensors=SensorLog(Home(), af.sensors.gps.delay_s), ulog=ulog)
     client = HilClient(pilot, host=host, port=int(port), instance=args.instance, log=log)
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -125,8 +140,13 @@ def _fly(args: argparse.Namespace) -> int:
     finally:
         for ep in endpoints.values():
             ep.close()
+        if not args.scenario:
+            module.signing.save()  # the timestamp reached: never reused after a restart
         if tap is not None:
             tlog.close()
+        for (link, sysid), n in sorted(policy.ignored.items()):
+            print(f"coax-autopilot: ignored {n} messages from system {sysid} on the {('GCS', 'API')[link]} link",
+                  flush=True)
     if log is not None:
         log.close()
         rows = Path(args.log_dir) / "autopilot.npz"
@@ -160,6 +180,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--log-dir", metavar="DIR")
     r.add_argument("--gcs-host", default="127.0.0.1",
                    help="address the GCS (18570+i) and API (14580+i) links bind to; 0.0.0.0 opens them up")
+    r.add_argument("--allow-sysid", metavar="LIST",
+                   help="comma-separated MAVLink system ids (1..255) the links hear, e.g. 255,245 (QGroundControl, "
+                        "MAVSDK); messages from others are ignored and reported once (default: any)")
+    r.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key: 64 hex characters in a file only you may read (chmod 600); "
+                        "stored with the parameters; MAV_SIGN_CFG=1 turns signing on")
     r.add_argument("--params-file", metavar="F",
                    help="where parameters persist (default: per instance, under $COAX_SITL_DATA or ~/.local/share)")
     CONTROLLER_FLAGS.add_to(r)

@@ -126,6 +126,8 @@ class Vehicle:
         elif name in GEOFENCE_PARAMS:
             fence = commander.navigator.geofence
             fence.config = configured(fence.config, params)
+        elif name == "MAV_SIGN_CFG":
+            self.module.signing.set_enabled(bool(params[name]))
         elif name in ACTUATOR_PARAMS and commander.actuator_check is not None:
             check = commander.actuator_check
             check.config = configured(check.config, params)
@@ -141,7 +143,8 @@ def build_vehicle(airframe: Airframe, params: ParamStore, *, instance: int = 0, 
 class MavlinkPilot:
     """The vehicle as the lockstep client's pilot, with its UDP links (``endpoints``: link id
     -> UdpEndpoint): per step the links are read and handled, the commander steps, the module
-    runs its streams and the queued messages go out. Runs until stopped (``done`` never).
+    runs its streams and the queued messages go out (each link's frames checked and signed by
+    the module's ``signing``). Runs until stopped (``done`` never).
     ``notify`` may be called from any thread (the log writers' flushers report a failed write
     with it): its messages go out at the next step (or ``idle``). Every STATUSTEXT sent is kept
     for ``take_texts`` (the ULog's logged messages)."""
@@ -150,6 +153,8 @@ class MavlinkPilot:
 
     def __init__(self, vehicle: Vehicle, endpoints: dict[int, UdpEndpoint]):
         self.vehicle, self.endpoints = vehicle, endpoints
+        for link, ep in endpoints.items():
+            ep.signing = vehicle.module.signing.links[link]
         self._notes: queue.SimpleQueue[tuple[int, str]] = queue.SimpleQueue()
         self._texts: list[tuple[int, str]] = []  # STATUSTEXTs sent since take_texts
 

@@ -27,6 +27,9 @@ MAVLink side, local NED (x north, y east, z down, m, origin at home), body FRD:
 - ``vehicle_status``: nav_state (PX4 NAVIGATION_STATE of the mode, 255: none), arming_state
   (1 standby, 2 armed), coax_phase (index into PHASES, the commander's Phase values); written
   when it changes.
+- ``mavlink_signing``: unsigned[2], bad[2], replayed[2] (uint32_t, index = link id: 0 GCS, 1 API):
+  the frames each link dropped since start (``autopilot.mavlink.signing``); written when one
+  is dropped (no rows: none dropped).
 - ``failsafe_flags`` (PX4's topic, our fields: ``autopilot.commander.failsafe.FailsafeFlags``):
   one uint8_t per condition the commander's failsafes watch (1: it holds; battery_warning 0-3);
   written when a flag changes and at least every FAILSAFE_FLAGS_PERIOD_S.
@@ -62,6 +65,7 @@ from autopilot.commander.modes import Mode
 from autopilot.flight.estimator.kernels import ACCEL_BIAS, BARO_OFFSET, GYRO_BIAS, N_ERROR, N_NOMINAL, POS, QUAT, VEL
 from autopilot.flight.estimator.status import Estimate
 from autopilot.logger.ulog import LogLevel, UlogWriter
+from autopilot.mavlink.signing import Drops
 from coax_cli.logfile import WriteErrorHandler
 from coax_model import frames
 from coax_model.airframe import Airframe
@@ -116,6 +120,7 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
     "coax_hinge_encoder": [("theta_p", "double"), ("theta_r", "double")],
     "battery_status": [("voltage_v", "float"), ("current_a", "float"), ("discharged_mah", "float"),
                        ("remaining", "float")],
+    "mavlink_signing": [("unsigned", "uint32_t[2]"), ("bad", "uint32_t[2]"), ("replayed", "uint32_t[2]")],
 }
 _NAN7 = [math.nan] * 7
 
@@ -261,6 +266,11 @@ class FlightUlog:
     def param(self, name: str, value: int | float) -> None:
         """A parameter changed (dated by the samples logged before it)."""
         self._log.set_param(name, value)
+
+    def signing(self, t: float, drops: Sequence[Drops]) -> None:
+        """The signing drop counters of each link (index = link id) at sim time t (s)."""
+        self._w["mavlink_signing"](_us(t), [*(d.unsigned for d in drops), *(d.bad for d in drops),
+                                            *(d.replayed for d in drops)])
 
     def text(self, t: float, severity: LogLevel | int, msg: str) -> None:
         """A text message (syslog severity 0..7) at sim time t (s)."""

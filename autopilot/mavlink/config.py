@@ -1,6 +1,7 @@
-"""Parameters a ground station reads and nothing in the simulation acts on (all inert): the
-vehicle's identity, and what QGroundControl's setup pages check before they call the vehicle
-ready (nonzero sensor-calibration device ids, board orientation, no camera trigger, no UAVCAN).
+"""The MAVLink module's parameters: message signing (MAV_SIGN_CFG, ``autopilot.mavlink.signing``),
+and those a ground station reads and nothing in the simulation acts on (inert): the vehicle's
+identity, and what QGroundControl's setup pages check before they call the vehicle ready
+(nonzero sensor-calibration device ids, board orientation, no camera trigger, no UAVCAN).
 The values are PX4 SITL's."""
 from __future__ import annotations
 
@@ -17,7 +18,11 @@ SENSORS = "Sensors"
 
 @dataclass(frozen=True)
 class MavlinkConfig:
-    """Who the vehicle says it is."""
+    """Who the vehicle says it is, and whether it signs."""
+    sign_cfg: int = param("MAV_SIGN_CFG", 0, 0, 1, "",
+                          "MAVLink 2 message signing: 0 off, 1 on every link (sign all sent, drop unsigned and "
+                          "badly signed frames but RADIO_STATUS and HEARTBEAT); needs a key (SETUP_SIGNING or "
+                          "--signing-key); applies at once", group="MAVLink")
     sys_id: int = param("MAV_SYS_ID", 1, 1, 250, "",
                         "MAVLink system id; the vehicle's is 1 + the --instance of coax-autopilot run, "
                         "whatever this says", group="MAVLink", inert=True)

@@ -1,11 +1,16 @@
 """The vehicle's MAVLink module: everything between decoded MAVLink messages and the vehicle's
 commander (commands, modes, arming) and navigator (mission, home, offboard setpoints), for any
-number of links (the GCS link and the API link), with no sockets and no clock.
+number of links (the GCS link and the API link), with no sockets and no clock (but signing's
+timestamps, which are the wall clock's: ``autopilot.mavlink.signing``).
 
 ``handle(link, msg, t)`` takes one message heard on a link; ``update(t, cmd)`` runs the streams
 and forwards the vehicle's events; both queue (link, message) pairs that ``drain`` returns for
 the socket adapter to send. Replies go to the link the request came on; streams, heartbeats and
-events to every link.
+events to every link. The socket adapter (``udp.py``) sends each to every client of its link: a
+reply carries the requester's ids (COMMAND_ACK's and the MISSION_* messages' target_system /
+target_component), which the other clients ignore. With signing active (``signing``:
+MAV_SIGN_CFG = 1 and a key) an unsigned message acts on nothing: a ground station's HEARTBEAT
+only feeds the data-link failsafe.
 """
 from __future__ import annotations
 
@@ -24,6 +29,7 @@ from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, command_params,
 from autopilot.mavlink.messages import MSG_ID_PROTOCOL_VERSION
 from autopilot.mavlink.mission_transfer import MissionProtocol, MissionStore, Outgoing
 from autopilot.mavlink.params import ParamProtocol, ParamStore
+from autopilot.mavlink.signing import Signing, key_path
 from autopilot.mavlink.streams import API_RATES_HZ, GCS_RATES_HZ, Streams
 from autopilot.navigator.mission_item import FENCE, MISSION, MissionItemInt
 from coax_link.wire import encode_statustext, fitted
@@ -65,6 +71,9 @@ class MavlinkModule:
         available = set(telemetry.BUILDERS)
         self.streams = {link: Streams(LINK_RATES[link], available) for link in links}
         self.links = tuple(links)
+        # MAVLink 2 signing (MAV_SIGN_CFG; the key persists beside the parameters)
+        self.signing = Signing(bool(params["MAV_SIGN_CFG"]), self.links,
+                               None if params.path is None else key_path(params.path))
         self.battery = battery if battery is not None else BatteryEstimator()  # BATTERY_STATUS, SYS_STATUS
         self._peers: dict[tuple[int, int], Peer] = {}
         self._param_peer: Peer | None = None
@@ -108,8 +117,14 @@ class MavlinkModule:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if src == (self.sysid, self.compid) or msg.get_type() == "BAD_DATA":
             return
-        self._peers[src] = Peer(link, *src)
         name = msg.get_type()
+        if not self.signing.trusted(msg):  # signing on, msg unsigned: no command, no peer, no reply
+            if name == "HEARTBEAT":
+                self._heartbeat(msg, t)
+            elif name != "RADIO_STATUS":  # the link's signing check let it through
+                self.signing.drop_unsigned(link)
+            return
+        self._peers[src] = Peer(link, *src)
         if name.startswith("PARAM_"):
             if name == "PARAM_REQUEST_LIST":
                 self._param_peer = self._peers[src]
@@ -129,11 +144,17 @@ class MavlinkModule:
             if self._for_us(msg):
                 self._setpoint(msg, t)
         elif name == "HEARTBEAT":
-            if msg.type == M.MAV_TYPE_GCS:  # a ground station on any link: the data link failsafe's
-                self.commander.gcs_heartbeat(t)
+            self._heartbeat(msg, t)
+        elif name == "SETUP_SIGNING":  # trusted: signing is off, or msg is signed with the current key
+            if self._for_us(msg):
+                self.say(self.signing.set_key(bytes(msg.secret_key), msg.initial_timestamp), M.MAV_SEVERITY_INFO)
         elif name == "TIMESYNC":
             if msg.tc1 == 0:
                 self._reply(link, [self.mav.timesync_encode(int(round(t * 1e9)), msg.ts1)])
+
+    def _heartbeat(self, msg: mavlink.MAVLink_message, t: float) -> None:
+        if msg.type == M.MAV_TYPE_GCS:  # a ground station on any link: the data link failsafe's
+            self.commander.gcs_heartbeat(t)
 
     def _command(self, link: int, msg: mavlink.MAVLink_message, t: float) -> None:
         cmd = msg.command
@@ -235,6 +256,8 @@ class MavlinkModule:
         key = (nav.mission_seq, nav.mission_state, c.mode, c.armed, c.landed_state)
         changed = changed or key != self._state_key
         self._state_key = key
+        for text in self.signing.poll(t):
+            self.say(text)
         self._route(self.mission_protocol.poll(t), GCS)
         self._reply(self._param_link(), self.param_protocol.poll())
         due = {link: self.streams[link].due(t) for link in self.links}

@@ -9,7 +9,15 @@ simulation seconds, passed in.
 
 An upload is atomic: the store keeps the old list, intact, until the last item is in, the
 whole list is valid and the vehicle finds it feasible (``check``; also when the upload fails,
-times out or another GCS interferes). Downloads
+times out or another GCS interferes).
+
+On a lossy link (docs/gcs.md#lossy-links): the final MISSION_ACK is repeated in each of the next
+``FINAL_ACK_REPEATS`` polls (MAVSDK never re-sends the last item, so a lost final ACK was a failed
+upload; the copies go out at once, as a later one could reach the client's next transfer, which
+takes any ACK as its own), a repeat of the last upload's final item gets its ACK again (clients
+that re-send it on a timeout), and a stale item (seq below the one expected: a duplicate or a
+late retransmission, also of the last upload) is ignored (the re-request timer covers a loss;
+answering it would spend the client's retries or end its next transfer). Downloads
 keep no state (MAVProxy's ``wp list`` ends without an ACK), so they never lock the store.
 The pymavlink common dialect (2.4.50) has no ``opaque_id`` field in MISSION_COUNT/MISSION_ACK:
 the id is kept in the store (for MISSION_CURRENT) but cannot go on the wire.
@@ -64,6 +72,7 @@ RALLY_POINT = mavlink.MAV_CMD_NAV_RALLY_POINT  # 5100
 # --- timing and identities ----------------------------------------------------------------------
 RETRY_S = 0.5  # re-request the expected item after this long without it
 TIMEOUT_S = 5.0  # abort an upload after this long without an item from the GCS
+FINAL_ACK_REPEATS = 2  # the final MISSION_ACK of an upload is sent again this often (all 3 lost: 0.2**3 at 20 % loss)
 COMP_ID_MISSIONPLANNER = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190: PX4 also takes it as a target
 LAT_MAX_E7, LON_MAX_E7 = 900_000_000, 1_800_000_000  # degE7
 INT32_MAX = wire.INT_RANGES["int32_t"][1]
@@ -250,6 +259,17 @@ class _Upload:
     t_sent: float  # last MISSION_REQUEST_INT sent, s
 
 
+@dataclass(frozen=True)
+class _Finished:
+    """The last upload that got to its final item: its ACK (``result``) goes out ``repeats`` more
+    times, and a repeat of the final item gets it again."""
+    sender: Sender
+    mission_type: int
+    count: int
+    result: int
+    repeats: int
+
+
 class MissionProtocol:
     """PX4's mission protocol over one vehicle's store. ``mav``: a pymavlink MAVLink with the
     vehicle's srcSystem/srcComponent (only used to build messages). ``on_change(mission_type,
@@ -268,6 +288,7 @@ class MissionProtocol:
         self._on_set_current = on_set_current
         self._check = check
         self._upload: _Upload | None = None
+        self._finished: _Finished | None = None
         self._handlers = {
             "MISSION_COUNT": self._count, "MISSION_ITEM_INT": self._item, "MISSION_ITEM": self._item,
             "MISSION_REQUEST_LIST": self._request_list, "MISSION_REQUEST_INT": self._request,
@@ -299,10 +320,14 @@ class MissionProtocol:
 
     def poll(self, t: float) -> list[Outgoing]:
         """Timers of an upload: re-request the expected item every RETRY_S, abort after TIMEOUT_S
-        without progress (MISSION_ACK ERROR and STATUSTEXT "Operation timeout")."""
-        up = self._upload
+        without progress (MISSION_ACK ERROR and STATUSTEXT "Operation timeout"); after it, repeat
+        the final ACK."""
+        up, done = self._upload, self._finished
         if up is None:
-            return []
+            if done is None or done.repeats == 0:
+                return []
+            self._finished = replace(done, repeats=done.repeats - 1)
+            return [self._ack_msg(done.sender, done.result, done.mission_type)]
         if t - up.t_recv >= TIMEOUT_S:
             self._upload = None
             return [self._ack_msg(up.sender, ERROR, up.mission_type), self._text(up.sender, "Operation timeout")]
@@ -327,6 +352,7 @@ class MissionProtocol:
         return [(self._mav.mission_request_int_encode(dest[0], dest[1], len(up.items), up.mission_type), dest)]
 
     def _replace(self, mission_type: int, items: Sequence[MissionItemInt], dest: Sender) -> list[Outgoing]:
+        self._finished = None
         self.store.replace(mission_type, items)
         if self._on_change is not None:
             self._on_change(mission_type, self.store.items(mission_type))
@@ -337,8 +363,13 @@ class MissionProtocol:
         return [self._ack_msg(up.sender, result, up.mission_type)]
 
     # --- upload
+    def _final_ack(self, up: _Upload, result: int) -> list[Outgoing]:
+        """The ACK of an upload's last item, remembered to be repeated."""
+        self._finished = _Finished(up.sender, up.mission_type, up.count, result, FINAL_ACK_REPEATS)
+        return [self._ack_msg(up.sender, result, up.mission_type)]
+
     def _count(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
-        self._upload = None  # a new COUNT from the uploading GCS restarts its upload
+        self._upload = self._finished = None  # a new COUNT from the uploading GCS restarts its upload
         if msg.count == 0:
             return self._replace(msg.mission_type, (), sender)
         if msg.count > self.max_items:
@@ -346,12 +377,16 @@ class MissionProtocol:
         return self._request_next(_Upload(sender, msg.mission_type, msg.count, (), t, t), t)
 
     def _item(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
-        up = self._upload
+        up, done = self._upload, self._finished
+        if up is None and done is not None and (done.sender, done.mission_type) == (sender, msg.mission_type) \
+                and msg.seq < done.count:  # an item of the last upload again
+            last = msg.seq == done.count - 1  # re-sent as its final ACK was lost
+            return [self._ack_msg(sender, done.result, done.mission_type)] if last else []
         if up is None or msg.mission_type != up.mission_type:
             return [self._ack_msg(sender, ERROR, msg.mission_type)]  # no upload of this list
         seq = len(up.items)
-        if msg.seq == seq - 1:  # our request crossed the retransmit: ask again for the next one
-            return self._request_next(replace(up, t_recv=t), t)
+        if msg.seq < seq:  # a duplicate or a late retransmission: already stored
+            return []
         if msg.seq != seq:
             return self._end(INVALID_SEQUENCE, up)
         item = item_from_message(msg)
@@ -364,12 +399,13 @@ class MissionProtocol:
         self._upload = None
         result = validate_items(up.items)
         if result != ACCEPTED:
-            return [self._ack_msg(sender, result, up.mission_type)]
+            return self._final_ack(up, result)
         refusal = self._check(up.mission_type, up.items) if self._check is not None else None
         if refusal is not None:
             result, why = refusal
-            return [self._ack_msg(sender, result, up.mission_type), self._text(sender, why)]
-        return self._replace(up.mission_type, up.items, sender)
+            return [*self._final_ack(up, result), self._text(sender, why)]
+        self._replace(up.mission_type, up.items, sender)
+        return self._final_ack(up, ACCEPTED)
 
     def _ack(self, msg: mavlink.MAVLink_message, t: float, sender: Sender) -> list[Outgoing]:
         """A GCS's ACK ends a download (nothing to do) or cancels its own upload."""

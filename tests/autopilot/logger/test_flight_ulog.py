@@ -27,7 +27,8 @@ PER_STEP = ("vehicle_local_position_groundtruth", "vehicle_attitude_groundtruth"
             "vehicle_local_position", "vehicle_attitude", "coax_state_estimate", "trajectory_setpoint",
             "coax_reference", "coax_actuator_command", "coax_actuator_applied")
 LIVE_ONLY = ("estimator_states", "estimator_innovations", "estimator_innovation_variances",
-             "estimator_innovation_test_ratios", "sensor_mag", "coax_hinge_encoder", "battery_status", "failsafe_flags")
+             "estimator_innovation_test_ratios", "sensor_mag", "coax_hinge_encoder", "battery_status", "failsafe_flags",
+             "mavlink_signing")
 
 
 def f32(a) -> np.ndarray:

@@ -314,12 +314,43 @@ def test_a_second_gcs_gets_error_and_the_first_upload_completes(link):
     assert len(link.download(sender=OTHER)) == 3  # free again
 
 
-def test_retransmitted_item_is_ignored_and_the_next_one_re_requested(link):
-    link.send(link.count(2))
+def test_stale_items_are_ignored_and_the_upload_goes_on(link):
+    """A duplicated or late item (seq below the expected one) is not stored and not answered: the
+    re-request timer covers a loss, and each extra MISSION_REQUEST spends one of MAVSDK's 5 retries
+    of that item. Before: seq - 1 got a re-request, and an older one aborted with INVALID_SEQUENCE
+    (a duplicate overtaken by the next item on a reordering link)."""
+    link.send(link.count(3))
     assert briefs(link.send(link.item_int(wp(0)))) == req(1)
-    assert briefs(link.send(link.item_int(wp(0, dx=5)))) == req(1)  # seq 0 again: not stored
-    assert briefs(link.send(link.item_int(wp(1)))) == ack(mt.ACCEPTED)
-    assert keys(link.store.items(MISSION)) == keys([wp(0), wp(1)])
+    assert link.send(link.item_int(wp(0, dx=5))) == []  # seq 0 again: not stored
+    assert briefs(link.send(link.item_int(wp(1)))) == req(2)
+    assert link.send(link.item_int(wp(0, dx=6))) == []  # two behind: a late duplicate
+    assert briefs(link.send(link.item_int(wp(2)))) == ack(mt.ACCEPTED)
+    assert keys(link.store.items(MISSION)) == keys([wp(0), wp(1), wp(2)])
+
+
+def test_the_final_ack_is_repeated_and_a_repeated_final_item_gets_it_again(link):
+    """MAVSDK never re-sends the last item: a lost final ACK failed its upload (Timeout after 5 x
+    0.5 s wall); QGC-like clients re-send the last item instead, which got ERROR before."""
+    t = 10.0
+    replies = link.upload((wp(0, current=1), wp(1)), t=t)
+    assert briefs(replies[-1]) == ack(mt.ACCEPTED)
+    assert briefs(link.poll(t)) == ack(mt.ACCEPTED)  # in the same vehicle step
+    assert briefs(link.poll(t + 0.004)) == ack(mt.ACCEPTED)
+    assert link.poll(t + 0.008) == [] and link.poll(t + 10.0) == []  # FINAL_ACK_REPEATS = 2
+    assert briefs(link.send(link.item_int(wp(1)), t + 11.0)) == ack(mt.ACCEPTED)  # the last item again
+    assert link.send(link.item_int(wp(0)), t + 11.0) == []  # a stale one: would end the client's next transfer
+    assert briefs(link.send(link.item_int(wp(1)), t + 11.0, sender=OTHER)) == ack(mt.ERROR)  # not its upload
+    assert len(link.changes) == 1  # stored once
+
+
+def test_a_new_count_stops_the_repeats_of_a_refusal(link):
+    t = 10.0
+    jump_out = MissionItemInt(1, 2, mt.DO_JUMP, 5.0, 1.0, 0.0, 0.0, 0, 0, 0.0)  # to seq 5 of 2: refused at the end
+    replies = link.upload((wp(0, current=1), jump_out), t=t)
+    assert briefs(replies[-1]) == ack(mt.INVALID_PARAM1)
+    assert briefs(link.send(link.count(1), t)) == req(0)
+    assert briefs(link.poll(t + mt.RETRY_S)) == req(0)  # only the new upload's timer
+    assert link.store.items(MISSION) == OLD and link.changes == []
 
 
 def test_out_of_order_item_is_invalid_sequence(link):

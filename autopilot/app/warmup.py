@@ -4,13 +4,15 @@ numba compiles on first call (or loads its cache); on a fresh machine that takes
 a simulator free-running until the first HIL_ACTUATOR_CONTROLS would run that far ahead of the
 flight stack. So the autopilot first flies a throwaway stack for a moment on synthetic samples
 of a vehicle at rest at home (level, heading north, the airframe's Earth field): alignment,
-EKF predict and every fusion, the hinge observer, arming, a takeoff leg, the controller and
-the telemetry's frame conversions.
+EKF predict and every fusion, the hinge observer, arming, a takeoff leg, the controller, the
+actuator failure check (it first runs once airborne: compiling it then stalled the lockstep past
+the simulator's reply timeout on a fresh machine) and the telemetry's frame conversions.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from autopilot.commander.actuator_check import ActuatorCheck
 from autopilot.flight.control.design import ControllerConfig
 from autopilot.flight.stack import FlightStack
 from autopilot.mavlink.telemetry import paper_to_ned
@@ -45,3 +47,7 @@ def warm_up(airframe: Airframe, controller: ControllerConfig = ControllerConfig(
             armed = stack.arm(t)[0] and stack.takeoff(t, 1.0)
         stack.step(t)
     paper_to_ned(stack.q, stack.qd)  # the telemetry's conversions (compiled kinematics)
+    check, q = ActuatorCheck(airframe, dt=dt), stack.q.copy()
+    q[2] = airframe.rest_height + 1.0  # airborne: the check's compiled residual runs
+    for k in range(3):
+        check.update(k * dt, q, np.zeros(8), np.zeros(4))

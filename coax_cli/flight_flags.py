@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from autopilot.flight.control.design import ControllerConfig
+from autopilot.flight.control.design import CONTROLLER_PRESETS, ControllerConfig
 from autopilot.flight.stack import ESTIMATORS
 from coax_cli.flags import ConfigFlags, Flag
 from coax_sim.scenarios import ScenarioParams
@@ -41,3 +41,11 @@ SCENARIO_FLAGS = ConfigFlags(ScenarioParams, {name: Flag(f"{text} (default %(def
 def add_estimator_flag(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--estimator", choices=ESTIMATORS, default=default,
                         help="truth: the controller sees the true state; ekf: sensors, noise and the EKF")
+
+
+def add_controller_flag(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--controller NAME``: a preset of the controller's parameters (CONTROLLER_PRESETS);
+    ``what`` says how this program applies it."""
+    parser.add_argument("--controller", choices=tuple(CONTROLLER_PRESETS), default=None,
+                        help="the controller's design: default (ours: docs/control.md) or paper (the paper's "
+                             f"weights, no position filter); {what}")

@@ -7,22 +7,23 @@ import sys
 from pathlib import Path
 
 from autopilot.app.cli import PROG as AUTOPILOT
-from autopilot.flight.control.design import ControllerConfig
+from autopilot.flight.control.design import ControllerConfig, preset
 from autopilot.mavlink.sysid_policy import parse_sysids
 from autopilot.parameters import param_values
-from coax_cli.command import run_command
-from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS, add_estimator_flag
+from coax_cli.command import InputError, run_command
+from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS, add_controller_flag, add_estimator_flag
 from coax_cli.instance import check_free
 from coax_cli.logdir import check_log_dir
 from coax_cli.signing_key import read_key_file
 from coax_model.airframe import load_airframe
 from coax_model.airframes.presets import PRESETS
 from coax_sim.metrics import fault_summary, goal_report
-from coax_sim.runner import fly
+from coax_sim.runner import PUSH_DELAY_S, fly, fly_pushed, push_start_s
 from coax_sim.scenarios import SCENARIOS
 from coax_sim.split import fly_split
 from sitl.cli import PROG as SIMULATOR
 from sitl.cli import add_fault_flag, fault_argv, fault_flags
+from sitl.disturbance import parse_push
 
 INSTANCE_USERS = (SIMULATOR, AUTOPILOT)  # the processes a run starts: each claims the instance
 FLY_FAULT_NOTE = ("Split mode passes them to coax-sitl; in process (the default) there is no commander, "
@@ -47,6 +48,7 @@ def _add_fly(sub) -> None:
                    help="scale the simulated vehicle's masses (model-error study)")
     p.add_argument("--plant-inertia-scale", type=float, default=1.0)
     CONTROLLER_FLAGS.add_to(p)
+    add_controller_flag(p, "(default: default) split and --via mavsdk: passed on to coax-autopilot")
     p.add_argument("--plot", action="store_true", help="write the flight's figures (PNG) into DIR")
     p.add_argument("--mode", choices=("inprocess", "split"), default="inprocess",
                    help="inprocess: one loop in this process; split: coax-sitl + coax-autopilot over "
@@ -60,12 +62,20 @@ def _add_fly(sub) -> None:
                         "ground truth against the script's path")
     p.add_argument("--cpu", type=int, help="split: pin both processes to this CPU")
     add_fault_flag(p, FLY_FAULT_NOTE)
+    p.add_argument("--push", metavar="F,T",
+                   help=f"push the vehicle with F newtons towards +x (east; signed, |F| <= 100) for T s, from "
+                        f"{PUSH_DELAY_S:g} s into the tracking window, and fly the same seed without it: "
+                        f"metrics.json gets push_peak_dev_m, the peak horizontal distance between the two "
+                        f"flights' true positions (in process only; a negative F: --push=-0.3,5)")
     SCENARIO_FLAGS.add_to(p)
     p.set_defaults(func=_fly)
 
 
 def _fly(args: argparse.Namespace) -> int:
     faults = fault_flags(args.fault)
+    if args.push is not None and args.mode == "split":
+        raise InputError("--push flies in process only (it flies the seed twice, with and without the push): "
+                         "drop --mode split")
     if args.mode == "split":  # the two processes it starts must find their instance free
         check_free(args.instance, *INSTANCE_USERS)
     plant_af = load_airframe(args.airframe)
@@ -75,14 +85,16 @@ def _fly(args: argparse.Namespace) -> int:
         plant_af_scaled = plant_af
     ap_af = load_airframe(args.autopilot_airframe) if args.autopilot_airframe else plant_af
     params = SCENARIO_FLAGS.build(args)
-    ctl = CONTROLLER_FLAGS.build(args)
+    flags = CONTROLLER_FLAGS.build(args)
+    ctl = preset(args.controller or "default", flags)
+    push = parse_push(args.push, push_start_s(args.scenario, params, ap_af)) if args.push is not None else None
     out = Path(args.out or f"runs/{args.scenario}")
     if args.mode == "split" and plant_af_scaled is not plant_af:
         raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file "
                          "in split mode")
     if args.via == "mavsdk" and args.mode != "split":
         raise ValueError("--via mavsdk needs --mode split (MAVSDK talks to the autopilot process)")
-    if args.via == "mavsdk" and ctl != ControllerConfig():
+    if args.via == "mavsdk" and flags != ControllerConfig():
         raise ValueError("--no-feedforward, --no-integral and --delay-samples set the controller of a scripted "
                          "flight; through MAVSDK the vehicle follows its parameters (COAX_FF_EN, COAX_INT_EN)")
     check_log_dir(out)
@@ -91,7 +103,8 @@ def _fly(args: argparse.Namespace) -> int:
         from coax_sim.via_mavsdk import fly_via_mavsdk
         m, _ = fly_via_mavsdk(args.scenario, out_dir=out, params=params, instance=args.instance,
                            speed_factor=10.0 if args.speed_factor is None else args.speed_factor, seed=args.seed,
-                           airframe=args.airframe, estimator=args.estimator, faults=faults)
+                           airframe=args.airframe, estimator=args.estimator, faults=faults,
+                           controller=args.controller)
         print(f"done: script exit {m['script_exit_code']}; sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.1f} s "
               f"(rtf {m['rtf']:.1f}x); path error rms {m['path_rms_m'] * 1e3:.1f} mm, "
               f"max {m['path_max_m'] * 1e3:.1f} mm; "
@@ -106,8 +119,14 @@ def _fly(args: argparse.Namespace) -> int:
         result = fly_split(args.scenario, out_dir=out, params=params, airframe_path=args.airframe,
                            autopilot_airframe_path=args.autopilot_airframe, estimator=args.estimator,
                            sensor_preset=args.sensor_preset, seed=args.seed, instance=args.instance,
-                           speed_factor=args.speed_factor or 0.0, controller=ctl, cpu=args.cpu,
+                           speed_factor=args.speed_factor or 0.0, controller=flags,
+                           controller_preset=args.controller, cpu=args.cpu,
                            progress=print, faults=faults)
+    elif push is not None:
+        result, _ = fly_pushed(args.scenario, push.force_n, push.duration_s, params=params,
+                               plant_airframe=plant_af_scaled, autopilot_airframe=ap_af, controller=ctl,
+                               estimator=args.estimator, sensor_preset=args.sensor_preset, seed=args.seed,
+                               progress=print, faults=faults)
     else:
         result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
                      controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,
@@ -122,6 +141,9 @@ def _fly(args: argparse.Namespace) -> int:
           f"servo saturation {m['servo_sat_fraction']:.3f}")
     if faults:
         print(f"faults: {fault_summary(m['faults'])}")
+    if push is not None:
+        print(f"push {push.force_n:g} N east for {push.duration_s:g} s from t = {push.start_s:g} s: peak horizontal "
+              f"deviation {m['push_peak_dev_m'] * 1e3:.1f} mm from the same flight without it")
     from autopilot.logger.flight_ulog import write_flight
     write_flight(result.data, out / "flight.ulg", param_values(ctl),
                  {"scenario": args.scenario, "seed": args.seed, "estimator": args.estimator,
@@ -157,6 +179,7 @@ def _add_run(sub) -> None:
     p.add_argument("--signing-key", metavar="FILE",
                    help="MAVLink 2 signing key file (64 hex characters, chmod 600), passed on to coax-autopilot")
     add_fault_flag(p, "Passed on to coax-sitl")
+    add_controller_flag(p, "passed on to coax-autopilot, which sets the preset's parameters at start")
     p.set_defaults(func=_run)
 
 
@@ -173,6 +196,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.signing_key:  # checked here: a bad key file stops before any process starts
         read_key_file(args.signing_key)
         autopilot_args += ("--signing-key", str(Path(args.signing_key).resolve()))
+    if args.controller:
+        autopilot_args += ("--controller", args.controller)
     check_free(args.instance, *INSTANCE_USERS)
     out = check_log_dir(args.log_dir or f"runs/sitl-{args.instance}")
     stop = []

@@ -1,7 +1,9 @@
 """Metrics of a flight (a ``runner.FlightData``, or a flight read back from its log): tracking of
-the TRUE position against the reference, estimation errors of EKF flights, whether the scenario
-reached its goal (``goal_metrics``), the scheduled faults (``fault_metrics``), and the run
-summary every flight mode writes (``run_metrics``). Paper frames (W z-up), SI units; angles in deg."""
+the TRUE position against the reference (and the tilt jitter: roll and pitch against the
+feedforward's), estimation errors of EKF flights, whether the scenario
+reached its goal (``goal_metrics``), the scheduled faults (``fault_metrics``), a push's
+deviation (``push_metrics``), and the run summary every flight mode writes (``run_metrics``).
+Paper frames (W z-up), SI units; angles in deg."""
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -14,6 +16,7 @@ from autopilot.commander.arming import Phase
 from coax_link.failures import describe
 from coax_model.airframe import Airframe
 from coax_sim.scenarios import GOALS
+from sitl.disturbance import Push
 from sitl.fault_schedule import Fault
 
 GOAL_RADIUS_M = 0.25  # a goal's tolerance on the true state, m (docs/control.md, "Goals")
@@ -68,16 +71,29 @@ def tracking_metrics(data: Any, tau_max: float) -> dict:
            "landed_and_disarmed": bool(data.phase[-1] == Phase.DISARMED.value)}
     if not m.any():  # the flight ended before its tracking window
         return {**out, "rms_pos_err_m": None, "max_pos_err_m": None, "rms_alt_err_m": None,
-                "rms_att_err_deg": None}
+                "rms_att_err_deg": None, "rms_tilt_jitter_deg": None}
     err = np.linalg.norm(data.truth[m, :3] - data.reference[m, :3], axis=1)
     att = attitude_error_deg(data.truth[m, 3:6], data.q_ref[m, 3:6])
+    tilt = data.truth[m, 3:5] - data.q_ref[m, 3:5]  # roll, pitch against the feedforward's, rad
     return {
         "rms_pos_err_m": float(np.sqrt(np.mean(err**2))),
         "max_pos_err_m": float(err.max()),
         "rms_alt_err_m": float(np.sqrt(np.mean((data.truth[m, 2] - data.reference[m, 2]) ** 2))),
         "rms_att_err_deg": float(np.sqrt(np.mean(att**2))),
+        "rms_tilt_jitter_deg": float(np.degrees(np.sqrt(np.mean(np.sum(tilt**2, axis=1))))),
         **out,
     }
+
+
+def corridor_distance(xyz: np.ndarray, corners: np.ndarray, altitude: float) -> np.ndarray:
+    """3-D distance (m) of each point (n, 3; W) to the closed polygon through ``corners`` (k, 2:
+    x, y) at ``altitude`` (m): how far a square flight strayed from its path."""
+    best = np.full(len(xyz), np.inf)
+    for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=True):
+        a3, b3 = np.append(a, altitude), np.append(b, altitude)
+        u = np.clip(((xyz - a3) @ (b3 - a3)) / np.sum((b3 - a3) ** 2), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(xyz - (a3 + np.outer(u, b3 - a3)), axis=1))
+    return best
 
 
 def goal_error(data: Any, goal: str) -> float | None:
@@ -141,6 +157,19 @@ def fault_summary(faults: list[dict]) -> str:
     """The ``faults`` of run_metrics in one line: "gps off at 20.000 s, baro wrong (t = 90 s: not reached)"."""
     return ", ".join(f"{f['failure']} at {f['applied_t_s']:.3f} s" if f["applied_t_s"] is not None else
                      f"{f['failure']} (t = {f['t_s']:g} s: not reached)" for f in faults)
+
+
+def push_metrics(pushed: Any, free: Any, push: Push) -> dict:
+    """A push's effect: push_peak_dev_m, the largest horizontal distance (m) between the TRUE
+    positions of the pushed flight and of the same flight without the push, row by row over
+    the steps both flew (the flights must share their step times: ValueError else), and the
+    push itself (N towards +x, s, s)."""
+    n = min(len(pushed.t), len(free.t))
+    if not np.array_equal(pushed.t[:n], free.t[:n]):
+        raise ValueError("a pushed and a free flight must have the same step times")
+    dev = np.linalg.norm(pushed.truth[:n, :2] - free.truth[:n, :2], axis=1)
+    return {"push_peak_dev_m": float(dev.max()),
+            "push": {"force_n": push.force_n, "duration_s": push.duration_s, "start_s": push.start_s}}
 
 
 def run_metrics(data: Any, airframe: Airframe, *, scenario: str, seed: int, estimator: str, feedforward: bool,

@@ -5,6 +5,10 @@ command, and the plant integrates its 1 kHz physics substeps with that command h
 plant fault (``sitl.core``) ends the flight there, with its text in the result. Scheduled faults
 (``sitl.fault_schedule``) are the core's (``SimulatorCore.schedule``); there is no commander here,
 so only the flight stack (its guarded fallback, the EKF's checks) answers them.
+
+A push (``sitl.disturbance.Push``) is the core's too (``SimulatorCore.schedule_push``);
+``fly_pushed`` flies a scenario with one and the same seed without it, and adds the pushed
+flight's deviation from the free one to its metrics (``metrics.push_metrics``).
 """
 from __future__ import annotations
 
@@ -20,14 +24,16 @@ from autopilot.flight.stack import ESTIMATORS, FlightStack
 from autopilot.logger.flight_log import SensorLog
 from coax_link.wire import ActuatorScaling, quantize_command, quantize_samples
 from coax_model.airframe import Airframe
-from coax_sim.metrics import run_metrics
+from coax_sim.metrics import push_metrics, run_metrics
 from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, ground_position
 from sitl.core import SimulatorCore, crash_text, fault_text
+from sitl.disturbance import Push
 from sitl.fault_schedule import Fault
 
 # sim s after the script's land command before an in-process flight gives up waiting for the
 # disarm (the flight ends at the disarm; an EKF helix lands from its top in about 21 s)
 LAND_TIMEOUT_S = 60.0
+PUSH_DELAY_S = 5.0  # a push starts this long into the scenario's tracking window, s
 
 
 @dataclass
@@ -69,11 +75,12 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         estimator: str = "truth", sensor_preset: str = "paper", seed: int = 0,
         progress: Callable[[str], None] | None = None,
         progress_every_s: float = 10.0, max_time_s: float | None = None,
-        command_delay: int = 0, faults: Sequence[Fault] = ()) -> FlightResult:
+        command_delay: int = 0, faults: Sequence[Fault] = (), push: Push | None = None) -> FlightResult:
     """Fly a scenario in one process and return the flight data and metrics.
 
     ``command_delay`` (0 or 1 controller periods) makes the loop's latency real: the command
-    computed at step k acts during step k + 1. ``faults`` are applied at their sim times.
+    computed at step k acts during step k + 1. ``faults`` are applied at their sim times, the
+    ``push`` during its interval.
     """
     if estimator not in ESTIMATORS:
         raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
@@ -81,6 +88,7 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
     ap_airframe = autopilot_airframe or plant_airframe
     core = SimulatorCore(plant_airframe, seed=seed, sensor_preset=sensor_preset, sensors=estimator == "ekf")
     core.schedule(faults)
+    core.schedule_push(push)
     plant = core.plant
     stack = FlightStack(ap_airframe, controller, estimator=estimator, home=core.home)
     log = SensorLog(core.home, core.sensor_config.gps.delay_s)
@@ -152,3 +160,27 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
                       feedforward=controller.feedforward, dt=dt, wall_time_s=time.perf_counter() - wall0,
                       sensor_preset=sensor_preset, crash=crash, faults=faults)
     return FlightResult(data, out, crash, fault_text(plant.fault) if plant.fault is not None else None, events)
+
+
+def push_start_s(scenario: str, params: ScenarioParams, airframe: Airframe) -> float:
+    """When a scenario's push starts: PUSH_DELAY_S into its tracking window (sim s), for the
+    autopilot's airframe (the script's ground position is its)."""
+    return build_script(scenario, ground_position(airframe), params).tracking[0] + PUSH_DELAY_S
+
+
+def fly_pushed(scenario: str, force_n: float, duration_s: float, *, plant_airframe: Airframe,
+               params: ScenarioParams = ScenarioParams(), autopilot_airframe: Airframe | None = None,
+               progress: Callable[[str], None] | None = None, **fly_args) -> tuple[FlightResult, FlightResult]:
+    """Fly a scenario pushed by force_n (N, towards +x = east) for duration_s (s) from
+    ``push_start_s``, then the same flight (seed, controller, ...: ``fly_args`` go to both
+    ``fly`` calls) without the push. Returns (pushed, free); the pushed flight's metrics get
+    ``push_metrics`` (push_peak_dev_m and the push)."""
+    push = Push(force_n, duration_s, push_start_s(scenario, params, autopilot_airframe or plant_airframe))
+    args = dict(params=params, plant_airframe=plant_airframe, autopilot_airframe=autopilot_airframe,
+                progress=progress, **fly_args)
+    pushed = fly(scenario, push=push, **args)
+    if progress:
+        progress("the same flight without the push")
+    free = fly(scenario, **args)
+    pushed.metrics.update(push_metrics(pushed.data, free.data, push))
+    return pushed, free

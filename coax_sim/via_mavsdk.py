@@ -155,8 +155,10 @@ def _run_script(cmd: list[str], log_path: Path, say) -> int:
 
 def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = ScenarioParams(), instance: int = 0,
                    speed_factor: float = 10.0, seed: int = 0, airframe: str | None = None,
-                   estimator: str = "ekf", faults: Sequence[Fault] = (), say=print) -> tuple[dict, FlightData]:
-    """Start the pair (the simulator scheduling ``faults``), run the scenario's gcs_script
+                   estimator: str = "ekf", faults: Sequence[Fault] = (), controller: str | None = None,
+                   say=print) -> tuple[dict, FlightData]:
+    """Start the pair (the simulator scheduling ``faults``, the autopilot with ``--controller
+    controller`` if given), run the scenario's gcs_script
     against it, stop the pair, judge the flight
     from ground truth against the script's path, and merge the two processes' logs (tracking
     window: from SETTLE_S after the takeoff until the landing starts). Writes DIR/metrics.json
@@ -166,7 +168,8 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
     argv = script_argv(scenario.replace("offboard_", ""), params)
     wall0 = time.perf_counter()
     with Pair(out_dir, instance=instance, speed_factor=speed_factor, seed=seed, airframe=airframe,
-              estimator=estimator, params_file=out_dir / "params.json", sim_args=tuple(fault_argv(faults))) as pair:
+              estimator=estimator, params_file=out_dir / "params.json", sim_args=tuple(fault_argv(faults)),
+              autopilot_args=("--controller", controller) if controller else ()) as pair:
         cmd = [sys.executable, "-m", f"gcs_scripts.{SCRIPTS[scenario]}", "--url", pair.mavsdk_url, *argv]
         say(f"flying {scenario} through MAVSDK: {' '.join(cmd[2:])}")
         code = _run_script(cmd, out_dir / "gcs_script.log", say)

@@ -34,6 +34,11 @@ each). The samples of ``sensor_step`` and the command the plant gets pass throug
 a stuck servo locks its hinge in the plant (``Plant.lock_hinges``). Their rng is its own stream
 of ``seed`` (SeedSequence child 5; the sensors use 0..4), drawn only while a GARBAGE or
 INTERMITTENT failure is active: with no failure the flight is bit-identical to one without.
+
+A push (``sitl.disturbance.Push``, ``schedule_push``): its force acts on the plant
+(``Plant.external_force_w``) from each tick inside it, set at the start of the tick as a fault
+is, so the samples of that tick (the IMU's specific force) already see it. It draws no random
+numbers: a pushed flight's sensors draw the very noise of the same seed's flight without it.
 """
 from __future__ import annotations
 
@@ -49,6 +54,7 @@ from coax_model.dynamics import hover_input
 from coax_model.frames import Home
 from coax_model.samples import TruthSample
 from sitl.battery import STATUS_RATE_HZ, BatteryModel
+from sitl.disturbance import Push
 from sitl.failures import Failures
 from sitl.fault_schedule import Fault
 from sitl.plant import Crash, Plant, PlantOptions
@@ -124,6 +130,7 @@ class SimulatorCore:
         self.failures = Failures(rng, np.radians(imu.gyro_range_dps), imu.accel_range_g * 9.80665)
         self._faults: list[Fault] = []  # scheduled, not yet applied (sorted by t)
         self._applied: list[SimEvent] = []  # scheduled failures applied, not yet returned by take_events()
+        self._push: Push | None = None
 
     def inject(self, unit: int, type_: int, instance: int) -> str | None:
         """Apply a failure now (``Failures.inject``): None, or why the simulator does not do it."""
@@ -135,6 +142,10 @@ class SimulatorCore:
     def schedule(self, faults) -> None:
         """Apply each Fault (``sitl.fault_schedule``) at the first tick at or after its t."""
         self._faults = sorted([*self._faults, *faults], key=lambda f: f.t)
+
+    def schedule_push(self, push: Push | None) -> None:
+        """Apply push's force at the ticks inside it (None: no push; see the module doc)."""
+        self._push = push
 
     @property
     def t(self) -> float:
@@ -181,6 +192,8 @@ class SimulatorCore:
                 raise ValueError(f"scheduled fault at t = {f.t} s: {why}")
             self._applied.append(SimEvent(self.t, mavlink.MAV_SEVERITY_WARNING,
                                           injected_text(f.unit, f.type_, f.instance, self.t)))
+        if self._push is not None:
+            self.plant.external_force_w = self._push.force_w(self.t)
         need = want_truth or self.sensors is not None
         truth = self._truth() if need else None
         samples = self.sensors.update(truth) if self.sensors is not None and truth is not None else []

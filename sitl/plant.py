@@ -19,6 +19,12 @@ to 0 and its acceleration is held at 0 as a constraint (the hinge's row and colu
 matrix are replaced by the identity's, so the other seven accelerations are those of the system
 with that hinge rigid; the constraint torque is whatever it takes, the servo's tau_max does not
 bound it). Unlocked, the kernel takes the very same path as before.
+
+An external force can push the vehicle (``Plant.external_force_w``: N, in W z-up, acting at the
+body CoM; a push, ``sitl.disturbance``, and later wind): its generalized force is R' F on the
+body-CoM velocity v_B (B) and nothing on the rates or the hinges (no moment about the body CoM).
+It is constant over each ``step`` call (zero-order hold, as the command); zero, the kernel takes
+the very same path as without it.
 """
 from __future__ import annotations
 
@@ -60,7 +66,8 @@ _POS, _QUAT, _HINGE, _NU, _VEL, _OMEGA, _HINGE_RATE, _ROTOR, N_Z = 0, 3, 7, 9, 9
 
 # Layout of the packed configuration vector passed to the compiled kernel.
 (_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
- _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _CRASH_SPEED, _LOCK_P, _LOCK_R, _N_CFG) = range(19)
+ _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _CRASH_SPEED, _LOCK_P, _LOCK_R, _FORCE) = range(19)
+_N_CFG = _FORCE + 3  # the external force takes 3 slots: [F_x, F_y, F_z] (N, W)
 _D2, _D3 = PARAM_NAMES.index("d2"), PARAM_NAMES.index("d3")
 
 # Contact parts (the codes the kernel records) and their names in Crash.part.
@@ -220,6 +227,10 @@ def _rhs(Z, cmd, p, cfg, contacts, dZ, ws, info, record):
     zup[1], zup[2], zup[3] = R[2, 0], R[2, 1], R[2, 2]
     qv_applied_forces(zup, s, u, p, Q)
     _stops(Z, cfg, Q)
+    fx, fy, fz = cfg[_FORCE], cfg[_FORCE + 1], cfg[_FORCE + 2]
+    if fx != 0.0 or fy != 0.0 or fz != 0.0:  # the external force at the body CoM: R' F on v_B
+        for i in range(3):
+            Q[i] += R[0, i] * fx + R[1, i] * fy + R[2, i] * fz
     if cfg[_GROUND] > 0.5:
         _contact(Z, R, p, cfg, contacts, Q, info, record, ws[88:97])
     if cfg[_LOCK_P] > 0.5 or cfg[_LOCK_R] > 0.5:
@@ -449,6 +460,18 @@ class Plant:
                 self._z[_HINGE_RATE + i] = 0.0
                 self._x[14 + i] = 0.0
             self._cfg[flag] = 1.0 if lock else 0.0
+
+    @property
+    def external_force_w(self) -> np.ndarray:
+        """The external force on the body CoM, N in W z-up (a copy; see the module doc)."""
+        return self._cfg[_FORCE:_FORCE + 3].copy()
+
+    @external_force_w.setter
+    def external_force_w(self, force) -> None:
+        f = np.asarray(force, dtype=float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise ValueError(f"an external force is 3 finite numbers (N, W), got {force!r}")
+        self._cfg[_FORCE:_FORCE + 3] = f
 
     def set_state(self, X) -> None:
         """Set the state from an Euler state [q (8), qd (8), w1, w2] (``state`` reads it back)."""

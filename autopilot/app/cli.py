@@ -6,10 +6,16 @@ import sys
 
 import numpy as np
 
-from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design
+from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design, preset
 from autopilot.parameters import param_values
 from coax_cli.command import InputError, run_command
-from coax_cli.flight_flags import CONTROLLER_FLAGS, DESIGN_FLAGS, SCENARIO_FLAGS, add_estimator_flag
+from coax_cli.flight_flags import (
+    CONTROLLER_FLAGS,
+    DESIGN_FLAGS,
+    SCENARIO_FLAGS,
+    add_controller_flag,
+    add_estimator_flag,
+)
 from coax_cli.instance import claim_instance
 from coax_cli.logdir import check_log_dir
 from coax_cli.signing_key import read_key_file
@@ -20,7 +26,7 @@ PROG = "coax-autopilot"
 
 def _gains(args: argparse.Namespace) -> int:
     af = load_airframe(args.airframe)
-    cfg = DESIGN_FLAGS.build(args)
+    cfg = preset(args.controller or "default", DESIGN_FLAGS.build(args))
     d = design(af, cfg)
     eig = closed_loop_eigenvalues(d, cfg.delay_samples)
     worst = eig[np.argmax(np.abs(eig))]
@@ -56,7 +62,7 @@ def _fly(args: argparse.Namespace) -> int:
     from autopilot.flight.stack import FlightStack
     from autopilot.logger.flight_log import AutopilotLog, SensorLog
     from autopilot.mavlink.link import GCS
-    from autopilot.mavlink.params import ParamStore, default_params_path
+    from autopilot.mavlink.params import ParamStore, apply_preset, default_params_path
     from autopilot.mavlink.sysid_policy import SysidPolicy, ignoring_text, parse_sysids
     from autopilot.mavlink.udp import UdpEndpoint, open_links
     from coax_link.wire import TCP_BASE_PORT
@@ -76,6 +82,8 @@ def _fly(args: argparse.Namespace) -> int:
     if proto != "tcp" or not host or not port.isdigit():
         raise ValueError(f"--sim must look like tcp:HOST:PORT, got {sim!r}")
     ctl = CONTROLLER_FLAGS.build(args)
+    if args.scenario:
+        ctl = preset(args.controller or "default", ctl)
     by_param = [f"--no-{f}" for f in ("feedforward", "integral") if getattr(ctl, f) != getattr(ControllerConfig(), f)]
     if by_param and not args.scenario:  # the vehicle's controller follows COAX_FF_EN / COAX_INT_EN
         raise ValueError(f"{' and '.join(by_param)} only set a --scenario flight's controller; the MAVLink "
@@ -101,6 +109,8 @@ def _fly(args: argparse.Namespace) -> int:
         pilot = ScenarioPilot(scenario)
     else:  # a MAVLink vehicle on the GCS and API links, flown by whoever connects
         store = ParamStore(path=Path(args.params_file) if args.params_file else default_params_path(args.instance))
+        if args.controller:  # the preset's parameters, set (and stored) as by a PARAM_SET
+            print(f"coax-autopilot: {apply_preset(store, args.controller)}", flush=True)
         vehicle = Vehicle(af, store, instance=args.instance, estimator=args.estimator, base=ctl)
         module = vehicle.module
         if key is not None:  # replaces the stored key (and is stored)
@@ -164,6 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     g = sub.add_parser("gains", help="design the LQR for an airframe and print the gain and stability")
     g.add_argument("--airframe", metavar="F", help="airframe TOML (default: the paper's)")
     DESIGN_FLAGS.add_to(g)
+    add_controller_flag(g, "(default: default)")
     g.set_defaults(func=_gains)
 
     from coax_sim.scenarios import SCENARIOS
@@ -189,6 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--params-file", metavar="F",
                    help="where parameters persist (default: per instance, under $COAX_SITL_DATA or ~/.local/share)")
     CONTROLLER_FLAGS.add_to(r)
+    add_controller_flag(r, "a --scenario flight flies it (default: default); the MAVLink vehicle sets the "
+                           "preset's parameters at start and stores them (without the flag: as stored)")
     SCENARIO_FLAGS.add_to(r, hidden=True)  # coax-sim fly --mode split passes them
     r.set_defaults(func=_run)
     return ap

@@ -113,7 +113,7 @@ class Vehicle:
         """A parameter set reaches the module that owns it (the one way a change is applied)."""
         params, stack, commander = self.params, self.stack, self.commander
         if name in CONTROLLER_PARAMS:
-            stack.controller.redesign(self.airframe, controller_config(params, self.base))
+            stack.configure_controller(controller_config(params, self.base))
         elif name in AIDING_PARAMS:
             if stack.estimator is not None:
                 stack.estimator.set_fusion(configured(AidingConfig, params))

@@ -31,6 +31,7 @@ from autopilot.commander.config import CommanderConfig
 from autopilot.commander.land_detector import LandDetector
 from autopilot.flight.control.design import ControllerConfig
 from autopilot.flight.control.lqr import LqrController
+from autopilot.flight.control.position_filter import HorizontalPositionFilter
 from autopilot.flight.setpoints import Blend, ReferencePlan, brake_time
 from autopilot.flight.state_estimate import EkfStateSource
 from autopilot.flight.trajectories import FlatOutput, Segment, Takeoff, Trajectory
@@ -63,6 +64,9 @@ class FlightStack:
         self.controller = LqrController(airframe, controller)
         d = self.controller.design
         self.estimator = EkfStateSource(airframe, d.A, d.B, home) if estimator == "ekf" else None
+        # EKF flights: the horizontal position the controller sees (COAX_XY_TAU)
+        self.position_filter = (HorizontalPositionFilter(controller.xy_filter_tau_s, self.controller.dt)
+                                if self.estimator is not None else None)
         self.arming = ArmStateMachine()  # CommanderConfig's defaults until configure_commander
         self.land_detector = LandDetector(airframe.rest_height)
         self.plan = ReferencePlan(dt=self.controller.dt)
@@ -86,6 +90,13 @@ class FlightStack:
     def configure_commander(self, config: CommanderConfig) -> None:
         """New auto-disarm times, land speed and land detector thresholds (a parameter set)."""
         self.arming.config = self.land_detector.config = config
+
+    def configure_controller(self, config: ControllerConfig) -> None:
+        """A new controller design (a COAX_LQR_* / COAX_XY_* / switch parameter changed): the
+        LQR redesigned, the position filter's time constant set."""
+        self.controller.redesign(self.airframe, config)
+        if self.position_filter is not None:
+            self.position_filter.set_tau(config.xy_filter_tau_s)
 
     def set_truth(self, q: np.ndarray, qd: np.ndarray) -> None:
         """The true state (``--estimator truth``)."""
@@ -148,6 +159,8 @@ class FlightStack:
         if ok:
             self.fallback, self.horizontal_blind = None, False
             self.controller.reset()
+            if self.position_filter is not None:
+                self.position_filter.reset()
             self.plan.hold(t, self.q[:3].copy(), float(self.q[5]))
             if not on_ground:
                 self.arming.takeoff()
@@ -237,6 +250,10 @@ class FlightStack:
             return self._commanded(t, np.clip(u, self.controller.u_min, self.controller.u_max))
         integrate = (self.arming.phase is Phase.FLYING
                      and ref.pos[2] > self.airframe.rest_height + INTEGRATE_ABOVE_M)
+        if self.position_filter is not None:  # runs in Descend too, so it is current when the position counts again
+            x, y = self.position_filter.update(q, qd)
+            q = q.copy()
+            q[0], q[1] = x, y
         if self.horizontal_blind:  # no horizontal error: x, y and their rates are the reference's
             q, qd = q.copy(), qd.copy()
             q[:2], qd[:2] = ref.pos[:2], ref.vel[:2]

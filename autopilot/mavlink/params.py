@@ -28,7 +28,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from autopilot.commander.actuator_check import ActuatorCheckConfig
 from autopilot.commander.config import CommanderConfig
 from autopilot.flight.battery import BatteryConfig
-from autopilot.flight.control.design import ControllerConfig
+from autopilot.flight.control.design import CONTROLLER_PRESETS, ControllerConfig
 from autopilot.flight.state_estimate import AidingConfig
 from autopilot.mavlink.config import MavlinkConfig, QgcSetupConfig
 from autopilot.navigator.config import NavigatorConfig
@@ -176,6 +176,19 @@ class ParamStore(Mapping[str, Value]):
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+
+
+def apply_preset(store: ParamStore, name: str) -> str:
+    """Set the parameters of controller preset ``name`` (``CONTROLLER_PRESETS``) in ``store``,
+    each as a PARAM_SET would (stored): every parameter some preset sets takes this preset's
+    value, else its default ("default" thus undoes "paper"). Returns what it set, in a line;
+    ValueError if the store refuses one."""
+    names = sorted({k for values in CONTROLLER_PRESETS.values() for k in values})
+    chosen = CONTROLLER_PRESETS[name]
+    for k in names:
+        if (why := store.set(k, chosen.get(k, store.definition(k).default))) is not None:
+            raise ValueError(f"--controller {name}: {why}")
+    return f"controller preset {name}: " + ", ".join(f"{k}={store[k]:g}" for k in names)
 
 
 def _crc32part(data: bytes, crc: int) -> int:

@@ -21,3 +21,16 @@ def test_a_bad_scenario_value_is_one_line_and_exit_2(capsys, flag, value, why):
 
     assert main(["fly", "hover", flag, value]) == 2
     assert capsys.readouterr().err.strip() == f"coax-sim: error: {why}"
+
+
+def test_fly_with_the_paper_controller_logs_its_parameters(tmp_path, capsys):
+    """--controller paper flies the paper's weights: the flight's ULog holds them."""
+    from pyulog import ULog
+
+    from autopilot.flight.control.design import CONTROLLER_PRESETS
+
+    assert coax_sim(["fly", "takeoff", "--controller", "paper", "--out", str(tmp_path)]) == 0
+    logged = ULog(str(tmp_path / "flight.ulg")).initial_parameters
+    assert {k: logged[k] for k in CONTROLLER_PRESETS["paper"]} == CONTROLLER_PRESETS["paper"]
+    assert coax_sim(["fly", "takeoff", "--out", str(tmp_path)]) == 0
+    assert ULog(str(tmp_path / "flight.ulg")).initial_parameters["COAX_XY_BW"] == pytest.approx(0.7)

@@ -98,3 +98,18 @@ def test_run_metrics_ends_with_the_goal(airframe):
     crashed = run_metrics(flight(0.1), airframe, scenario="hover", seed=0, estimator="truth", feedforward=True,
                           dt=DT, wall_time_s=1.0, sensor_preset="paper", crash="crash at t = 2.0 s")
     assert crashed["goal_failures"] == ["crashed"]
+
+
+def test_tilt_jitter_is_roll_and_pitch_against_the_feedforward_and_ignores_yaw():
+    """A roll swinging +-2 deg and a pitch +-1 deg (square waves) about a feedforward attitude
+    tilted 5 deg, with a 3 deg heading error: sqrt(2^2 + 1^2) deg RMS; the attitude error counts
+    the heading too."""
+    data = flight(0.0)
+    sign = np.where(np.arange(len(data.t)) % 2 == 0, 1.0, -1.0)
+    data.q_ref[:, 4] = np.radians(5.0)
+    data.truth[:, 3] = np.radians(2.0) * sign
+    data.truth[:, 4] = np.radians(5.0) + np.radians(1.0) * sign
+    data.truth[:, 5] = np.radians(3.0)
+    m = tracking_metrics(data, tau_max=0.5)
+    assert m["rms_tilt_jitter_deg"] == pytest.approx(np.sqrt(5.0), rel=1e-12)
+    assert m["rms_att_err_deg"] > m["rms_tilt_jitter_deg"] + 0.5

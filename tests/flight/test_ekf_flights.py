@@ -3,21 +3,12 @@ import numpy as np
 import pytest
 
 from coax_model.airframe import load_airframe
+from coax_sim.metrics import corridor_distance
 from coax_sim.runner import fly
 
 pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
 
 AF = load_airframe()
-
-
-def corridor_distance(xy_z: np.ndarray, corners: np.ndarray, altitude: float) -> np.ndarray:
-    """3-D distance of each point to the closed square path at the given altitude."""
-    best = np.full(len(xy_z), np.inf)
-    for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=False):
-        a3, b3 = np.append(a, altitude), np.append(b, altitude)
-        u = np.clip(((xy_z - a3) @ (b3 - a3)) / np.sum((b3 - a3) ** 2), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(xy_z - (a3 + np.outer(u, b3 - a3)), axis=1))
-    return best
 
 
 @pytest.fixture(scope="module")

@@ -90,3 +90,21 @@ def test_same_seed_same_flight_bit_for_bit(monkeypatch):
     timing = {"wall_time_s", "rtf"}
     assert {k: v for k, v in a.metrics.items() if k not in timing} == \
            {k: v for k, v in b.metrics.items() if k not in timing}
+
+
+def test_a_landing_longer_than_20_s_ends_disarmed_and_the_flight_ends_at_the_disarm():
+    """The runner once cut a flight 20 s after the landing command: a landing from 10 m at
+    0.4 m/s (24 s) ended "not disarmed". It now ends 0.5 s after the disarm."""
+    r = fly("hover", plant_airframe=AF, params=ScenarioParams(height=10.0, hover_time=8.0))
+    d = r.data
+    assert r.metrics["landed_and_disarmed"] and r.metrics["goal_reached"]
+    landing = d.t[np.flatnonzero(d.phase == "landing")[0]]
+    disarmed = d.t[np.flatnonzero((d.phase == "disarmed") & (d.t > landing))[0]]
+    assert disarmed - landing > 24.0 and d.t[-1] - disarmed == pytest.approx(0.5, abs=0.01)
+
+
+def test_a_landing_that_outlasts_the_timeout_fails_the_goal(monkeypatch):
+    import coax_sim.runner as runner
+    monkeypatch.setattr(runner, "LAND_TIMEOUT_S", 5.0)  # s after the landing command
+    m = fly("hover", plant_airframe=AF, params=ScenarioParams(height=10.0, hover_time=8.0)).metrics
+    assert not m["landed_and_disarmed"] and "landed_and_disarmed" in m["goal_failures"] and not m["goal_reached"]

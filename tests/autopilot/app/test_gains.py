@@ -34,3 +34,13 @@ def test_design_checks_an_airframe_built_in_code():
     heavy = load_airframe().scaled(mass=3.0)
     with pytest.raises(ValueError, match="rotor.w_max = 90 rad/s cannot hover: hover needs 92.1 rad/s"):
         design(heavy, ControllerConfig())
+
+
+def test_gains_designs_the_paper_preset_on_request(capsys):
+    """--controller paper: the paper's weights (the earlier default gain), not the default's."""
+    from autopilot.flight.control.design import preset
+    assert main(["gains", "--controller", "paper"]) == 0 and "-> stable" in capsys.readouterr().out
+    assert design(load_airframe(), preset("paper")).K[0, 0] != pytest.approx(design(load_airframe()).K[0, 0], rel=0.05)
+    with pytest.raises(SystemExit) as stop:
+        main(["gains", "--controller", "sloppy"])
+    assert stop.value.code == 2 and "invalid choice: 'sloppy'" in capsys.readouterr().err

@@ -87,3 +87,36 @@ def test_feedforward_is_the_accelerating_equilibrium(acc, yaw):
     np.testing.assert_allclose(qdd[:3], acc, atol=1e-12)
     np.testing.assert_allclose(qdd[3:], 0.0, atol=1e-12)
     assert q[5] == yaw
+
+
+@pytest.mark.parametrize("bandwidth_hz, damping", [(0.7, 1.6), (0.4, 1.0), (1.2, 0.8)])
+def test_the_bandwidth_weights_give_a_double_integrator_that_frequency_and_damping(bandwidth_hz, damping):
+    """horizontal_weights against control.lqr on x'' = g tilt with the attitude weight on the tilt."""
+    from autopilot.flight.control.design import horizontal_weights
+    g, q_att = 9.81, 150.0
+    q_pos, q_vel = horizontal_weights(bandwidth_hz, q_att, g, damping)
+    K, _, _ = control.lqr(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [g]]), np.diag([q_pos, q_vel]),
+                          np.array([[q_att]]))
+    poles = np.linalg.eigvals(np.array([[0.0, 1.0], [0.0, 0.0]]) - np.array([[0.0], [g]]) @ K)
+    _, two_zeta_w, w2 = np.poly(poles).real  # s^2 + 2 zeta w s + w^2
+    w = 2 * np.pi * bandwidth_hz
+    assert w2 == pytest.approx(w**2, rel=1e-9) and two_zeta_w == pytest.approx(2 * damping * w, rel=1e-9)
+
+
+def test_the_paper_preset_is_the_earlier_design_and_the_default_is_calmer():
+    """--controller paper: the paper's Q and R with the integral weights 20 and no bandwidth
+    knob, the gain the earlier default had; the default's horizontal poles are better damped."""
+    from autopilot.flight.control.design import PAPER_Q_INT, LqrWeights, preset, state_weights
+    paper = preset("paper")
+    assert paper.xy_bandwidth_hz == 0 and paper.xy_filter_tau_s == 0
+    earlier = ControllerConfig(weights=LqrWeights(q=PAPER_Q, q_int=PAPER_Q_INT), xy_bandwidth_hz=0.0)
+    assert state_weights(paper, 9.81) == PAPER_Q
+    np.testing.assert_array_equal(design(AF, paper).K, design(AF, earlier).K)
+
+    def swinging_below_1_2_hz(cfg: ControllerConfig) -> list[float]:
+        """Frequencies (Hz) of the closed loop's modes below 1.2 Hz with damping under 0.6."""
+        s = np.log(closed_loop_eigenvalues(design(AF, cfg), 0).astype(complex)) * cfg.rate_hz
+        return sorted(abs(x) / (2 * np.pi) for x in s if abs(x) < 2 * np.pi * 1.2 and -x.real / abs(x) < 0.6
+                      and x.imag > 0 and abs(x) > 2 * np.pi * 0.3)
+    assert [round(f, 2) for f in swinging_below_1_2_hz(paper)] == [0.78, 0.82]  # the 1 Hz wobble's modes
+    assert swinging_below_1_2_hz(preset("default")) == []

@@ -160,7 +160,7 @@ def test_mission_upload_then_start_flies_it_and_reports_progress(loop):
 
 def test_lqr_weight_parameter_redesigns_the_controller_and_bad_values_are_refused(loop):
     K0 = loop.vehicle.stack.controller.design.K.copy()
-    name = "COAX_LQR_Q_X"
+    name = "COAX_LQR_Q_Z"
     assert name in loop.params.names
     t0 = loop.t
     loop.send(loop.gcs.param_set_encode(1, 1, name.encode(), 400.0, M.MAV_PARAM_TYPE_REAL32))
@@ -170,6 +170,20 @@ def test_lqr_weight_parameter_redesigns_the_controller_and_bad_values_are_refuse
     K1 = loop.vehicle.stack.controller.design.K.copy()
     loop.send(loop.gcs.param_set_encode(1, 1, b"COAX_LQR_R_TP", -1.0, M.MAV_PARAM_TYPE_REAL32))
     assert loop.params["COAX_LQR_R_TP"] > 0 and np.array_equal(loop.vehicle.stack.controller.design.K, K1)
+
+
+def test_the_horizontal_weights_follow_the_bandwidth_until_it_is_zero(loop):
+    """COAX_LQR_Q_X is ignored while COAX_XY_BW > 0 (its description says so) and acts at 0."""
+    def set_param(name: str, value: float) -> np.ndarray:
+        loop.send(loop.gcs.param_set_encode(1, 1, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
+        assert loop.params[name] == value
+        return loop.vehicle.stack.controller.design.K.copy()
+    K0 = loop.vehicle.stack.controller.design.K.copy()
+    assert "ignored while COAX_XY_BW > 0" in loop.params.definition("COAX_LQR_Q_X").description
+    assert np.array_equal(set_param("COAX_LQR_Q_X", 400.0), K0)
+    K_weights = set_param("COAX_XY_BW", 0.0)
+    assert not np.allclose(K_weights, K0)
+    assert not np.allclose(set_param("COAX_LQR_Q_X", 50.0), K_weights)
 
 
 def test_qgc_takeoff_order_takeoff_then_arm_climbs_to_the_amsl_altitude(loop):

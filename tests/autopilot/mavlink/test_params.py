@@ -7,7 +7,7 @@ import struct
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.flight.control.design import ControllerConfig, LqrWeights
+from autopilot.flight.control.design import ControllerConfig, LqrWeights, preset
 from autopilot.flight.state_estimate import AidingConfig
 from autopilot.mavlink.params import (
     BURST,
@@ -15,6 +15,7 @@ from autopilot.mavlink.params import (
     PARAM_OWNERS,
     ParamProtocol,
     ParamStore,
+    apply_preset,
     decode_value,
     default_params_path,
     encode_value,
@@ -372,3 +373,14 @@ def test_messages_for_other_vehicles_or_components_are_ignored(proto, gcs, store
     assert not proto.dumping
     [broadcast] = exchange(proto, gcs, read(gcs, "MIS_TAKEOFF_ALT", target=(0, 0)))
     assert broadcast.param_value == 2.0
+
+
+def test_a_controller_preset_is_set_and_stored_and_default_undoes_it(tmp_path):
+    path = tmp_path / "params.json"
+    store = ParamStore(path=path)
+    line = apply_preset(store, "paper")
+    assert "COAX_LQR_Q_PHI=5" in line and "COAX_XY_BW=0" in line and "COAX_XY_TAU=0" in line
+    assert configured(ControllerConfig(), store) == preset("paper")
+    assert json.loads(path.read_text())["COAX_XY_BW"] == 0.0  # stored as by a PARAM_SET
+    apply_preset(store, "default")
+    assert configured(ControllerConfig(), store) == ControllerConfig() and json.loads(path.read_text()) == {}

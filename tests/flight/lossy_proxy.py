@@ -53,6 +53,11 @@ class Counts:
     reordered: int = 0
     sent: int = 0
 
+    def dropped_about(self, loss: float) -> bool:
+        """The link was as lossy as set: at least half the expected share of datagrams lost
+        (a loose binomial bound: a short flight sends few datagrams up)."""
+        return self.received > 0 and self.lost >= 0.5 * loss * self.received
+
 
 @dataclass(order=True)
 class _Held:

@@ -175,7 +175,7 @@ def test_mission_and_parameter_downloads_at_20_percent_loss_are_complete_and_ide
         params = download_params(conn, PATIENT)
     assert params == reference_params and len(params) > 50
     down = proxy.stats["down"]
-    assert down.lost > 100 and down.duplicated > 10 and down.reordered > 10  # the link was as bad as it says
+    assert down.dropped_about(0.2) and down.duplicated > 10 and down.reordered > 10  # the link was as bad as it says
 
 
 def test_a_duplicated_arm_or_takeoff_does_nothing_twice(clean):
@@ -228,7 +228,7 @@ def test_at_50_percent_loss_transfers_fail_cleanly_and_no_partial_mission_is_sto
     # an ACCEPTED, else the old or (its final ACK lost) the new one.
     assert stored == comparable(new) if result == M.MAV_MISSION_ACCEPTED else stored in (comparable(old),
                                                                                           comparable(new))
-    assert proxy.stats["up"].lost > 10
+    assert proxy.stats["up"].dropped_about(0.5)
 
 
 def test_mavsdk_square_mission_at_20_percent_loss_uploads_flies_lands_and_disarms(tmp_path):
@@ -242,4 +242,4 @@ def test_mavsdk_square_mission_at_20_percent_loss_uploads_flies_lands_and_disarm
     assert "uploaded" in run.stdout and "mission finished" in run.stdout
     check = check_flight(tmp_path / TRUTH_FILE, "square", argv, load_airframe(None).rest_height)
     assert check.landed and check.disarmed, astuple(check)
-    assert proxy.stats["up"].lost > 10 and proxy.stats["down"].lost > 1000
+    assert proxy.stats["up"].dropped_about(0.2) and proxy.stats["down"].dropped_about(0.2)

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design, preset
+from autopilot.flight.control.design import ControllerConfig, closed_loop_eigenvalues, design, preset, state_weights
 from autopilot.parameters import param_values
 from coax_cli.command import InputError, run_command
 from coax_cli.flight_flags import (
@@ -33,6 +33,9 @@ def _gains(args: argparse.Namespace) -> int:
     print(f"airframe {af.name} ({af.source}); controller {cfg.rate_hz:g} Hz, design delay {cfg.delay_samples}")
     w_hover, w_max = d.u0[2], af.rotor.w_max  # design() refused an airframe whose actuators cannot hold it
     print(f"hover at {w_hover:.1f} rad/s of w_max {w_max:g}: thrust-to-weight {(w_max / w_hover) ** 2:.2f}")
+    q = state_weights(cfg, af.environment.g)
+    print(f"horizontal loop: COAX_XY_BW {cfg.xy_bandwidth_hz:g} Hz -> weights x, y {q[0]:.4g}, their rates "
+          f"{q[8]:.4g}, roll/pitch {q[3]:g}; position filter COAX_XY_TAU {cfg.xy_filter_tau_s:g} s (EKF flights)")
     print(f"design state: 16 rigid-body + {d.n_plant - 16} rotor-speed + {d.n_int} integral"
           f" + {4 * d.delay_samples} delayed-command = {d.K.shape[1]}")
     verdict = "stable" if abs(worst) < 1 else "UNSTABLE"

@@ -146,9 +146,13 @@ class ActuatorCheck:
         self._since: dict[tuple[Kind, int], float] = {}  # suspected since (sim s)
         self._angles: deque[tuple[float, np.ndarray]] = deque()  # (t, hinge angles) of the last STILL_SPAN_S
 
-    def update(self, t: float, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> list[ActuatorFailure]:
+    def update(self, t: float, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray,
+               measured: bool = True) -> list[ActuatorFailure]:
         """One armed step at sim time t (s): the estimate now and the command that acted over the
-        last period. Returns the failures detected at this step (each once per flight)."""
+        last period. ``measured``: this step's IMU sample was delivered whole (not held: a held
+        gyro shows no angular acceleration, then a jump, which no actuator explains), else the
+        window starts again and nothing is judged. Returns the failures detected at this step
+        (each once per flight)."""
         if self._t is not None and not 0.5 * self.dt < t - self._t < 1.5 * self.dt:
             self._w = [0.0, 0.0]  # not called for a while (disarmed): the rotors stopped
             self._restart()
@@ -157,7 +161,7 @@ class ActuatorCheck:
             self._restart()
             return []
         self._apply(u_prev)
-        if not (self.config.enabled and not self._failed and q[Z] > self._airborne_z):
+        if not (measured and self.config.enabled and not self._failed and q[Z] > self._airborne_z):
             self._restart()
             return []
         if not _residual_step(q, qd, self._u, self.dt, self._p, self._qs, self._qds, self._pred, self._rings,

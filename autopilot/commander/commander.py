@@ -310,7 +310,9 @@ class Commander:
         phase = self.stack.phase
         u = self.stack.step(t)
         if self.actuator_check is not None and self.armed:  # the estimate at t after the last command
-            self.actuator_check.update(t, self.stack.q, self.stack.qd, self._u_prev)
+            est = self.stack.estimator
+            self.actuator_check.update(t, self.stack.q, self.stack.qd, self._u_prev,
+                                       measured=est is None or est.ekf.imu_fresh())
         self._u_prev = u
         if phase is not Phase.DISARMED and not self.armed:
             if self.stack.fallback is not None:

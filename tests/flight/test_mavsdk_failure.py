@@ -58,7 +58,9 @@ def test_the_failure_plugin_is_gated_answered_and_applied(tmp_path):
     events = [(t, re.sub(r" at t = .*", "", text)) for t, text in truth.events]
     assert [text for _, text in events] == ["failure injected: gps off", "failure injected: gps ok"]  # nothing else
     (t_off, _), (t_ok, _) = events
-    assert EVERY_S <= t_ok - t_off < EVERY_S + 0.5  # the script's sim-time spacing, plus the round trips
+    # the script's sim-time spacing, plus the round trips; the script reads sim time from the
+    # telemetry it receives, whose stamp may lag the step the command lands on by a period (4 ms)
+    assert EVERY_S - 0.01 <= t_ok - t_off < EVERY_S + 0.5
     k = int(np.searchsorted(truth.t, t_off))
     assert truth.state[k, 2] - truth.state[0, 2] > 1.5  # injected in flight, near the 2 m of the takeoff
 

@@ -349,6 +349,10 @@ class Ekf:
         the newest ImuSample (or none ever)."""
         return tuple(p for p in IMU_PARTS if self._lost(p))
 
+    def imu_fresh(self) -> bool:
+        """The newest ImuSample delivered both the gyro and the accel (none of them held)."""
+        return all(self._held_t[p] == self._clock for p in IMU_PARTS)
+
     def _lost(self, part: str) -> bool:
         return not self._clock - self._held_t[part] <= self.config.imu_timeout_s  # also never (nan)
 

@@ -39,7 +39,9 @@ def test_design_checks_an_airframe_built_in_code():
 def test_gains_designs_the_paper_preset_on_request(capsys):
     """--controller paper: the paper's weights (the earlier default gain), not the default's."""
     from autopilot.flight.control.design import preset
-    assert main(["gains", "--controller", "paper"]) == 0 and "-> stable" in capsys.readouterr().out
+    assert main(["gains", "--controller", "paper"]) == 0
+    out = capsys.readouterr().out
+    assert "-> stable" in out and "COAX_XY_BW 0 Hz -> weights x, y 200, their rates 1, roll/pitch 5" in out
     assert design(load_airframe(), preset("paper")).K[0, 0] != pytest.approx(design(load_airframe()).K[0, 0], rel=0.05)
     with pytest.raises(SystemExit) as stop:
         main(["gains", "--controller", "sloppy"])

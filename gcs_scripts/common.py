@@ -55,6 +55,10 @@ CONNECT_WALL_S = 120.0  # default for each connection wait, wall s (vehicle star
 
 # --- sim-time budgets ------------------------------------------------------------------------
 CMD_SIM_S = 10.0  # one MAVSDK call (MAVSDK itself gives up on a command after 2 s wall)
+# a command MAVSDK gave up on is sent again, up to this many times in all: on a lossy link all of
+# MAVSDK's retries can be lost (20 % each way: about 5 % of commands); the vehicle answers a
+# repeated command with the same result (ARM when armed: accepted, nothing changes)
+COMMAND_ATTEMPTS = 3
 HEALTH_SIM_S = 60.0  # estimator converged, home set, preflight checks passed
 BUDGET_FACTOR, BUDGET_MARGIN_S = 2.0, 30.0  # a phase expected to take T s gets 2 T + 30 s
 CLIMB_SPEED = 0.5  # m/s, the slowest climb we expect (the paper's takeoff speed)
@@ -80,6 +84,10 @@ class FlightError(Exception):
 
 class DeadlineError(FlightError):
     """A wait ran out of time."""
+
+
+class CommandTimeout(FlightError):
+    """MAVSDK gave up on a command: none of its own retries was answered (result TIMEOUT)."""
 
 
 # --- simulation clock and deadlines (pure) ---------------------------------------------------
@@ -304,7 +312,19 @@ class Drone:
             return task.result()
         except MavsdkError as e:
             result = getattr(e, "result", None)  # the plugin's *Result enum, when there is one
-            raise FlightError(f"{what} failed: {result.name if result is not None else e}") from e
+            name = result.name if result is not None else str(e)
+            raise (CommandTimeout if name == "TIMEOUT" else FlightError)(f"{what} failed: {name}") from e
+
+    async def command(self, make: Callable[[], Awaitable], what: str) -> Any:
+        """A MAVLink command (``make()``: the MAVSDK request, made anew per attempt) through
+        ``call``, sent again while MAVSDK reports TIMEOUT, COMMAND_ATTEMPTS times in all."""
+        for attempt in range(1, COMMAND_ATTEMPTS + 1):
+            try:
+                return await self.call(make(), what)
+            except CommandTimeout:
+                if attempt == COMMAND_ATTEMPTS:
+                    raise
+                self.log(f"{what}: no answer (TIMEOUT), sending it again")
 
     def airborne_problem(self) -> str | None:
         """Why the vehicle is no longer flying, None while it is."""
@@ -361,9 +381,9 @@ async def take_off(v: Drone, alt: float) -> None:
     """Set MIS_TAKEOFF_ALT to alt (m above home), arm, take off, and wait until in the air within
     ALT_TOL_M of alt. Takeoff follows arming at once (PX4 disarms an idle armed vehicle)."""
     await v.call(v.action.set_takeoff_altitude(alt), "set takeoff altitude")
-    await v.call(v.action.arm(), "arm")
+    await v.command(v.action.arm, "arm")
     v.log("armed")
-    await v.call(v.action.takeoff(), "takeoff")
+    await v.command(v.action.takeoff, "takeoff")
     v.log(f"taking off to {alt:g} m")
     await v.wait_until(lambda: bool(v.state.armed and v.state.in_air) and abs(v.state.alt - alt) <= ALT_TOL_M,
                        budget(alt / CLIMB_SPEED), f"climb to {alt:g} m")
@@ -380,7 +400,7 @@ async def hold(v: Drone, seconds: float) -> None:
 
 async def land(v: Drone) -> None:
     """Land where the vehicle is and wait until it is on the ground and disarmed."""
-    await v.call(v.action.land(), "land")
+    await v.command(v.action.land, "land")
     v.log("landing")
     expected = max(v.state.alt, 0.0) / LAND_SPEED + DISARM_DELAY_S
     await v.wait_until(lambda: v.state.landed == LandedState.ON_GROUND and v.state.armed is False,
@@ -422,7 +442,7 @@ async def fly_mission(v: Drone, points: Sequence[Waypoint], speed: float, accept
     await v.call(v.mission.upload_mission(MissionPlan(items)), "mission upload", CMD_SIM_S + 0.5 * len(items))
     v.log(f"uploaded {len(items)} waypoints ({path_length(points):.1f} m at {speed:g} m/s)")
     await take_off(v, points[0].alt)
-    await v.call(v.mission.start_mission(), "start mission")
+    await v.command(v.mission.start_mission, "start mission")
     await v.wait_until(lambda: v.state.mode == FlightMode.MISSION, CMD_SIM_S, "switch to Mission",
                        abort=v.airborne_problem)
     n = len(items)

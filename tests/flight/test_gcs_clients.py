@@ -4,7 +4,6 @@ cannot do without, mission/fence/rally download, its takeoff and goto commands, 
 SET_MODE), and MAVProxy driven through its console (arm, DO_SET_MODE, takeoff, land)."""
 import math
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -16,6 +15,7 @@ from autopilot.commander.modes import Mode
 from autopilot.mavlink.messages import GCS_LOCAL_BASE_PORT, register
 from coax_sim.launcher import Pair
 from sitl.truth_log import TRUTH_FILE
+from tests.flight.mavproxy_console import MAVPROXY, MavproxyConsole
 
 pytestmark = pytest.mark.slow  # flies whole scenarios or starts the SITL processes
 
@@ -117,56 +117,24 @@ def test_qgroundcontrol_connect_sequence_and_guided_actions(pair):
     assert recv(conn, "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND
 
 
-# MAVProxy is installed by `make setup` next to this interpreter (the venv's bin, maybe not on PATH)
-MAVPROXY = shutil.which("mavproxy.py", path=os.path.dirname(sys.executable)) or shutil.which("mavproxy.py")
-
-
 @pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is installed by make setup")
 def test_mavproxy_arms_changes_mode_takes_off_and_lands(pair, tmp_path):
     """MAVProxy's console through a pipe (its --cmd runs before the vehicle is known)."""
-    proc = subprocess.Popen([MAVPROXY, f"--master=udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + 17}", "--nowait",
-                             "--target-system=18", "--source-system=254"], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
-                            cwd=tmp_path)  # it writes mav.tlog and mav.parm into its working folder
-    lines: list[str] = []
-
-    def wait_for(text, timeout=60.0):
-        t_end = time.monotonic() + timeout
-        while time.monotonic() < t_end:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-            if text in line:
-                return line
-        raise AssertionError(f"MAVProxy never printed {text!r}:\n" + "".join(lines[-40:]))
-
-    def say(cmd):
-        proc.stdin.write(cmd + "\n")
-        proc.stdin.flush()
-
-    try:
-        wait_for("Detected vehicle 18:1")
-        wait_for("Received")  # the parameter download ("Received N parameters")
-        say("long DO_SET_MODE 1 4 3")  # Hold (MAVProxy's "mode LOITER" is broken for PX4)
-        wait_for("DO_SET_MODE: ACCEPTED")
+    with MavproxyConsole(f"udpout:127.0.0.1:{GCS_LOCAL_BASE_PORT + 17}", 18, tmp_path) as mavproxy:
+        mavproxy.wait_for("Detected vehicle 18:1")
+        mavproxy.wait_for("Received")  # the parameter download ("Received N parameters")
+        mavproxy.say("long DO_SET_MODE 1 4 3")  # Hold (MAVProxy's "mode LOITER" is broken for PX4)
+        mavproxy.wait_for("DO_SET_MODE: ACCEPTED")
         time.sleep(3.0)  # ~30 sim s: the EKF is healthy
-        say("arm throttle")
-        wait_for("ARMED")
-        say("takeoff 2")  # p7 = 2, read as "below home + 1 m": MIS_TAKEOFF_ALT
-        wait_for("NAV_TAKEOFF: ACCEPTED")
+        mavproxy.say("arm throttle")
+        mavproxy.wait_for("ARMED")
+        mavproxy.say("takeoff 2")  # p7 = 2, read as "below home + 1 m": MIS_TAKEOFF_ALT
+        mavproxy.wait_for("NAV_TAKEOFF: ACCEPTED")
         time.sleep(2.0)  # ~20 sim s: climbed
-        say("long DO_SET_MODE 1 4 6")  # Land
-        wait_for("DO_SET_MODE: ACCEPTED")
-        wait_for("DISARMED", timeout=90)
-    finally:
-        proc.stdin.close()
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-    text = "".join(lines)
+        mavproxy.say("long DO_SET_MODE 1 4 6")  # Land
+        mavproxy.wait_for("DO_SET_MODE: ACCEPTED")
+        mavproxy.wait_for("DISARMED", timeout=90)
+    text = mavproxy.tail(len(mavproxy.seen))
     assert "ARMED" in text and "DISARMED" in text
 
 

@@ -5,11 +5,7 @@ with a wrong key, replayed and with the right key, and what each got; SETUP_SIGN
 and timestamp persisting across a restart; MAV_SIGN_CFG without a key."""
 import hashlib
 import os
-import queue
-import shutil
 import stat
-import subprocess
-import sys
 import threading
 import time
 
@@ -23,6 +19,7 @@ from autopilot.mavlink.params import ParamStore
 from autopilot.mavlink.signing import NEW_STREAM_TICKS, Drops, key_path, wall_timestamp
 from autopilot.mavlink.udp import UdpEndpoint
 from coax_model.airframe import load_airframe
+from tests.flight.mavproxy_console import MAVPROXY, MavproxyConsole
 
 M = mavlink
 AF = load_airframe()
@@ -279,9 +276,6 @@ def test_the_drop_counters_go_into_the_ulog(rig, tmp_path):
     assert len(rows["timestamp"]) == 2  # a row when a frame is dropped
 
 
-MAVPROXY = shutil.which("mavproxy.py", path=os.path.dirname(sys.executable)) or shutil.which("mavproxy.py")
-
-
 @pytest.mark.slow  # starts MAVProxy
 @pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is installed by make setup")
 def test_mavproxy_signing_setup_gives_the_vehicle_its_key_and_then_signs(rig, tmp_path):
@@ -295,49 +289,21 @@ def test_mavproxy_signing_setup_gives_the_vehicle_its_key_and_then_signs(rig, tm
             time.sleep(0.02)
     server = threading.Thread(target=serve, daemon=True)
     server.start()
-    proc = subprocess.Popen([MAVPROXY, f"--master=udpout:127.0.0.1:{PORT + GCS}", "--nowait",
-                             "--target-system=1", "--source-system=254"], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1, cwd=tmp_path)
-    lines: queue.SimpleQueue[str] = queue.SimpleQueue()
-    threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout], daemon=True).start()
-    seen: list[str] = []
-
-    def wait_for(text, timeout=60.0):
-        t_end = time.monotonic() + timeout
-        while time.monotonic() < t_end:
-            try:
-                seen.append(lines.get(timeout=0.5))
-            except queue.Empty:
-                continue
-            if text in seen[-1]:
-                return
-        raise AssertionError(f"MAVProxy never printed {text!r}:\n" + "".join(seen[-40:]))
-
-    def say(cmd):
-        proc.stdin.write(cmd + "\n")
-        proc.stdin.flush()
-
     try:
-        wait_for("Detected vehicle 1:1")
-        say("module load signing")  # MAVProxy loads it by default ("already loaded")
-        say("signing setup coax-secret")
-        wait_for("Signing: key set")  # the vehicle's STATUSTEXT, unsigned (MAV_SIGN_CFG still 0)
-        wait_for("Received")  # its parameter download ("Received N parameters"): it knows MAV_SIGN_CFG
-        say("param set MAV_SIGN_CFG 1")  # signed with the new key: taken
-        t_end = time.monotonic() + 30
-        while not rig.module.signing.active:
-            assert time.monotonic() < t_end, "".join(seen[-40:])
-            time.sleep(0.1)
-        say("long DO_SET_MODE 1 4 3")  # Hold
-        wait_for("DO_SET_MODE: ACCEPTED")  # MAVProxy now takes only signed frames: the ACK was signed
+        with MavproxyConsole(f"udpout:127.0.0.1:{PORT + GCS}", 1, tmp_path) as mavproxy:
+            mavproxy.wait_for("Detected vehicle 1:1")
+            mavproxy.say("module load signing")  # MAVProxy loads it by default ("already loaded")
+            mavproxy.say("signing setup coax-secret")
+            mavproxy.wait_for("Signing: key set")  # the vehicle's STATUSTEXT, unsigned (MAV_SIGN_CFG still 0)
+            mavproxy.wait_for("Received")  # its parameter download ("Received N parameters"): it knows MAV_SIGN_CFG
+            mavproxy.say("param set MAV_SIGN_CFG 1")  # signed with the new key: taken
+            t_end = time.monotonic() + 30
+            while not rig.module.signing.active:
+                assert time.monotonic() < t_end, mavproxy.tail()
+                time.sleep(0.1)
+            mavproxy.say("long DO_SET_MODE 1 4 3")  # Hold
+            mavproxy.wait_for("DO_SET_MODE: ACCEPTED")  # MAVProxy now takes only signed frames: the ACK was signed
     finally:
-        proc.stdin.close()
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
         stop.set()
         server.join(5)
     assert rig.module.signing.key == hashlib.sha256(b"coax-secret").digest()

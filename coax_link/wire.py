@@ -49,6 +49,7 @@ UDP_DEFAULT_PORT = 14560  # PX4's default simulator UDP port (the autopilot bind
 
 MSG_HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT  # 0
 MSG_COMMAND_LONG = mavlink.MAVLINK_MSG_ID_COMMAND_LONG  # 76
+MSG_PARAM_SET = mavlink.MAVLINK_MSG_ID_PARAM_SET  # 23
 MSG_COMMAND_ACK = mavlink.MAVLINK_MSG_ID_COMMAND_ACK  # 77
 MSG_HIL_ACTUATOR_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS  # 93
 MSG_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
@@ -765,6 +766,20 @@ def encode_inject_failure(unit: int, type_: int, instance: int, target_system: i
     (0 = all, else 1-based): the autopilot relays an accepted injection to the simulator with it."""
     return mavlink.MAVLink_command_long_message(target_system, target_component, CMD_INJECT_FAILURE, 0,
                                                 float(unit), float(type_), float(instance), 0, 0, 0, 0)
+
+
+def encode_sim_param(name: str, value: float, target_system: int = SIM_SYSTEM_ID,
+                     target_component: int = SIM_COMPONENT_ID) -> mavlink.MAVLink_param_set_message:
+    """PARAM_SET of a simulator parameter (REAL32): the autopilot relays a ground station's
+    change of one (``autopilot.app.sim_params``: SIH_WIND_N, SIH_WIND_E) to the simulator."""
+    return mavlink.MAVLink_param_set_message(target_system, target_component, name.encode("ascii"), float(value),
+                                             mavlink.MAV_PARAM_TYPE_REAL32)
+
+
+def decode_sim_param(msg: Message) -> tuple[str, float]:
+    """(name, value) of a PARAM_SET (the name's NUL padding stripped)."""
+    name = msg.param_id.decode("ascii", "replace") if isinstance(msg.param_id, bytes) else str(msg.param_id)
+    return name.rstrip("\x00"), float(msg.param_value)
 
 
 def decode_inject_failure(msg: Message) -> tuple[int, int, int]:

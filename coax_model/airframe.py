@@ -1,5 +1,5 @@
 """Airframe file (TOML): masses, inertias, offsets, coefficients, actuator limits, contact,
-the battery, and the simulated sensors' rates and error models.
+aerodynamics, the battery, and the simulated sensors' rates and error models.
 
 ``load_airframe(path)`` validates the file and returns a frozen :class:`Airframe`; a missing
 key (other than the few with a default, e.g. ``servo.disarmed``), an unknown key, a wrong
@@ -28,9 +28,13 @@ class AirframeError(ValueError):
     """A broken airframe file; the message names the file and the key."""
 
 
+SEA_LEVEL_AIR_DENSITY = 1.225  # ISA sea-level air density, kg/m^3
+
+
 @dataclass(frozen=True)
 class Environment:
     g: float  # gravitational acceleration, m/s^2
+    air_density: float = SEA_LEVEL_AIR_DENSITY  # kg/m^3 (optional key), for [aero]'s body drag
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,17 @@ class Contact:
     damping: float  # N s/m per point
     friction: float  # Coulomb coefficient
     slip_speed: float  # regularisation speed of the friction law, m/s
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Aerodynamic forces on the airspeed v_a = v - air velocity (sitl/plant.py; RotorPy's
+    multirotor model, docs/model.md "Aerodynamics"). Optional table: all zero without it (no
+    aerodynamic force, the plant as before)."""
+    body_cd_area: tuple[float, float, float] = (0.0, 0.0, 0.0)  # C_d A per body axis, m^2:
+    # F_i = -1/2 rho C_dA_i |v_a| v_a,i in B, at the body CoM
+    rotor_drag: float = 0.0  # k_d per rotor, N s^2/m: H = -k_d w v_a (in the disc plane), at the hub
+    induced_k_z: float = 0.0  # k_z per rotor, N s^2/m: thrust kf w^2 - k_z w v_a (disc normal)
 
 
 @dataclass(frozen=True)
@@ -187,6 +202,7 @@ class Airframe:
     physics: Physics
     battery: Battery
     sensors: Sensors
+    aero: Aero = Aero()
     source: str = "<built-in>"
 
     @property
@@ -227,7 +243,7 @@ _POSITIVE = {"g", "w_max", "tau_up", "tau_down", "tau_max", "stiffness", "rate_h
              "rotor_radius", "rotor_points", "crash_speed",
              "bias_tau", "accel_range_g", "gyro_range_dps", "adc_bits", "strength_gauss",
              "correlated_tau_s", "satellites", "resolution_bits", "cells", "capacity_mah", "v_charged",
-             "v_empty", "hover_w_per_kg"}
+             "v_empty", "hover_w_per_kg", "air_density"}
 _NON_NEGATIVE = {"disarmed_kp", "disarmed_kd", "stop_stiffness", "stop_damping", "damping", "friction",
                  "noise_density", "random_walk", "turn_on_sigma", "noise_pa", "delay_s",
                  "pos_noise_h_m", "pos_noise_v_m", "vel_noise_mps", "correlated_sigma_h_m",
@@ -240,7 +256,10 @@ _RANGES = {"mass": (1e-3, 1e3, "kg"),  # per body
            **{d: (1e-3, SIZE_MAX_M, "m") for d in ("d1", "d2", "d3")},  # d3 = 0: thrust has no lever arm
            **{lim: (1e-3, math.pi / 2, "rad") for lim in ("limit_pitch", "limit_roll")},
            # from a 40 mm micro-drone propeller (kf 3e-8, kt 7e-10) to beyond a 2 m heavy-lift rotor (kf 0.1)
-           "kf": (1e-9, 10.0, "N s^2"), "kt": (1e-12, 10.0, "N m s^2")}
+           "kf": (1e-9, 10.0, "N s^2"), "kt": (1e-12, 10.0, "N m s^2"),
+           # zero (off) up to a drag area of SIZE_MAX_M^2 at C_d = 1, and rotor coefficients as large as kf's bound
+           "body_cd_area": (0.0, SIZE_MAX_M**2, "m^2"),
+           **{k: (0.0, 10.0, "N s^2/m") for k in ("rotor_drag", "induced_k_z")}}
 
 
 def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
@@ -251,7 +270,7 @@ def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
             raise fail("expected an integer")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise fail("expected a finite number")
-        leaf = key.rsplit(".", 1)[-1]
+        leaf = key.rsplit(".", 1)[-1].split("[", 1)[0]  # body_cd_area[0] is checked as body_cd_area
         if leaf in _POSITIVE and value <= 0:
             raise fail("must be positive")
         if leaf in _NON_NEGATIVE and value < 0:
@@ -302,7 +321,7 @@ def _build(cls: type, data: Any, prefix: str, src: str) -> Any:
 
 
 _SECTIONS = {cls.__name__: cls for cls in [
-    Environment, RigidBody, Geometry, Rotor, Servo, Contact, Physics, Battery, NoiseModel, ImuSensor,
+    Environment, RigidBody, Geometry, Rotor, Servo, Contact, Aero, Physics, Battery, NoiseModel, ImuSensor,
     BaroSensor, MagSensor, GpsSensor, ServoEncoderSensor, Sensors]}
 _TYPES = {"float": float, "int": int, "str": str, "tuple[float, float, float]": tuple[float, float, float],
           "tuple[tuple[float, float, float], ...]": tuple[tuple[float, float, float], ...]}

@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from autopilot.app.cli import PROG as AUTOPILOT
@@ -15,15 +17,17 @@ from coax_cli.flight_flags import CONTROLLER_FLAGS, SCENARIO_FLAGS, add_controll
 from coax_cli.instance import check_free
 from coax_cli.logdir import check_log_dir
 from coax_cli.signing_key import read_key_file
-from coax_model.airframe import load_airframe
+from coax_model.airframe import Airframe, load_airframe
 from coax_model.airframes.presets import PRESETS
 from coax_sim.metrics import fault_summary, goal_report
-from coax_sim.runner import PUSH_DELAY_S, fly, fly_pushed, push_start_s
-from coax_sim.scenarios import SCENARIOS
+from coax_sim.runner import PUSH_DELAY_S, FlightResult, fly, fly_pushed, push_start_s
+from coax_sim.scenarios import SCENARIOS, ScenarioParams
 from coax_sim.split import fly_split
 from sitl.cli import PROG as SIMULATOR
-from sitl.cli import add_fault_flag, fault_argv, fault_flags
-from sitl.disturbance import parse_push
+from sitl.cli import add_fault_flag, add_wind_flags, fault_argv, fault_flags, wind_argv, wind_flags
+from sitl.disturbance import Push, parse_push
+from sitl.fault_schedule import Fault
+from sitl.wind import WindConfig
 
 INSTANCE_USERS = (SIMULATOR, AUTOPILOT)  # the processes a run starts: each claims the instance
 FLY_FAULT_NOTE = ("Split mode passes them to coax-sitl; in process (the default) there is no commander, "
@@ -62,6 +66,7 @@ def _add_fly(sub) -> None:
                         "ground truth against the script's path")
     p.add_argument("--cpu", type=int, help="split: pin both processes to this CPU")
     add_fault_flag(p, FLY_FAULT_NOTE)
+    add_wind_flags(p, "Split mode passes the wind flags to coax-sitl; metrics.json gets them (key wind)")
     p.add_argument("--push", metavar="F,T",
                    help=f"push the vehicle with F newtons towards +x (east; signed, |F| <= 100) for T s, from "
                         f"{PUSH_DELAY_S:g} s into the tracking window, and fly the same seed without it: "
@@ -71,13 +76,28 @@ def _add_fly(sub) -> None:
     p.set_defaults(func=_fly)
 
 
-def _fly(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class FlySetup:
+    """The flight inputs ``coax-sim fly``'s options build (every mode)."""
+    faults: list[Fault]
+    plant_airframe: Airframe  # the simulated vehicle, scaled by --plant-mass-scale / --plant-inertia-scale
+    autopilot_airframe: Airframe
+    params: ScenarioParams
+    flags: ControllerConfig  # the controller flags alone
+    controller: ControllerConfig  # the --controller preset with the flags
+    push: Push | None
+    wind: WindConfig | None = None  # --wind, --turbulence, --gust (None: still air)
+
+
+def fly_setup(args: argparse.Namespace) -> FlySetup:
+    """Check the fly options against each other and build the flight's inputs (ValueError: bad input)."""
     faults = fault_flags(args.fault)
+    wind = wind_flags(args)
+    if wind is not None and args.via == "mavsdk":
+        raise InputError("--wind, --turbulence and --gust fly in process or with --mode split --via script")
     if args.push is not None and args.mode == "split":
         raise InputError("--push flies in process only (it flies the seed twice, with and without the push): "
                          "drop --mode split")
-    if args.mode == "split":  # the two processes it starts must find their instance free
-        check_free(args.instance, *INSTANCE_USERS)
     plant_af = load_airframe(args.airframe)
     if args.plant_mass_scale != 1.0 or args.plant_inertia_scale != 1.0:
         plant_af_scaled = plant_af.scaled(args.plant_mass_scale, args.plant_inertia_scale)
@@ -88,7 +108,6 @@ def _fly(args: argparse.Namespace) -> int:
     flags = CONTROLLER_FLAGS.build(args)
     ctl = preset(args.controller or "default", flags)
     push = parse_push(args.push, push_start_s(args.scenario, params, ap_af)) if args.push is not None else None
-    out = Path(args.out or f"runs/{args.scenario}")
     if args.mode == "split" and plant_af_scaled is not plant_af:
         raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file "
                          "in split mode")
@@ -97,6 +116,32 @@ def _fly(args: argparse.Namespace) -> int:
     if args.via == "mavsdk" and flags != ControllerConfig():
         raise ValueError("--no-feedforward, --no-integral and --delay-samples set the controller of a scripted "
                          "flight; through MAVSDK the vehicle follows its parameters (COAX_FF_EN, COAX_INT_EN)")
+    return FlySetup(faults, plant_af_scaled, ap_af, params, flags, ctl, push, wind)
+
+
+def fly_case(args: argparse.Namespace, setup: FlySetup | None = None,
+             progress: Callable[[str], None] | None = None) -> FlightResult:
+    """The in-process flight ``coax-sim fly ARGS`` makes (``--mode inprocess``), printing nothing and
+    writing no files: ``_fly`` and each case of a sweep (coax_sim/sweep.py). SETUP: ``fly_setup(args)``."""
+    if args.mode != "inprocess":
+        raise InputError("--mode split starts processes: a case flies in process")
+    s = setup or fly_setup(args)
+    common = dict(params=s.params, plant_airframe=s.plant_airframe, autopilot_airframe=s.autopilot_airframe,
+                  controller=s.controller, estimator=args.estimator, sensor_preset=args.sensor_preset,
+                  seed=args.seed, progress=progress, faults=s.faults, wind=s.wind)
+    if s.push is not None:
+        return fly_pushed(args.scenario, s.push.force_n, s.push.duration_s, **common)[0]
+    return fly(args.scenario, **common)
+
+
+def _fly(args: argparse.Namespace) -> int:
+    setup = fly_setup(args)
+    faults, flags, ctl, push = setup.faults, setup.flags, setup.controller, setup.push
+    plant_af_scaled = setup.plant_airframe
+    if args.mode == "split":  # the two processes it starts must find their instance free
+        check_free(args.instance, *INSTANCE_USERS)
+    params = setup.params
+    out = Path(args.out or f"runs/{args.scenario}")
     check_log_dir(out)
     print(f"flying {args.scenario} (estimator {args.estimator}, seed {args.seed}, {args.mode}) -> {out}")
     if args.via == "mavsdk":
@@ -121,16 +166,9 @@ def _fly(args: argparse.Namespace) -> int:
                            sensor_preset=args.sensor_preset, seed=args.seed, instance=args.instance,
                            speed_factor=args.speed_factor or 0.0, controller=flags,
                            controller_preset=args.controller, cpu=args.cpu,
-                           progress=print, faults=faults)
-    elif push is not None:
-        result, _ = fly_pushed(args.scenario, push.force_n, push.duration_s, params=params,
-                               plant_airframe=plant_af_scaled, autopilot_airframe=ap_af, controller=ctl,
-                               estimator=args.estimator, sensor_preset=args.sensor_preset, seed=args.seed,
-                               progress=print, faults=faults)
+                           progress=print, faults=faults, wind=setup.wind)
     else:
-        result = fly(args.scenario, params=params, plant_airframe=plant_af_scaled, autopilot_airframe=ap_af,
-                     controller=ctl, estimator=args.estimator, sensor_preset=args.sensor_preset,
-                     seed=args.seed, progress=print, faults=faults)
+        result = fly_case(args, setup, progress=print)
     result.data.save(out / "flight.npz")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     m = result.metrics
@@ -179,6 +217,7 @@ def _add_run(sub) -> None:
     p.add_argument("--signing-key", metavar="FILE",
                    help="MAVLink 2 signing key file (64 hex characters, chmod 600), passed on to coax-autopilot")
     add_fault_flag(p, "Passed on to coax-sitl")
+    add_wind_flags(p, "Passed on to coax-sitl")
     add_controller_flag(p, "passed on to coax-autopilot, which sets the preset's parameters at start")
     p.set_defaults(func=_run)
 
@@ -190,6 +229,7 @@ def _run(args: argparse.Namespace) -> int:
     from coax_sim.launcher import Pair
 
     faults = fault_flags(args.fault)
+    sim_args = (*fault_argv(faults), *wind_argv(wind_flags(args)))
     autopilot_args: tuple[str, ...] = ()  # the flags passed on to coax-autopilot
     if args.allow_sysid is not None:  # checked here: a bad LIST stops before any process starts
         autopilot_args = ("--allow-sysid", ",".join(map(str, sorted(parse_sysids(args.allow_sysid)))))
@@ -205,7 +245,7 @@ def _run(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: stop.append(1))
     with Pair(out, instance=args.instance, speed_factor=args.speed_factor, seed=args.seed, airframe=args.airframe,
               autopilot_airframe=args.autopilot_airframe, sensor_preset=args.sensor_preset,
-              gcs_host=args.gcs_host, sim_args=tuple(fault_argv(faults)), autopilot_args=autopilot_args) as pair:
+              gcs_host=args.gcs_host, sim_args=sim_args, autopilot_args=autopilot_args) as pair:
         print(f"coax-sitl vehicle {args.instance + 1} running (speed factor {args.speed_factor:g}; logs in {out})")
         print(f"  QGroundControl: automatic on {pair.gcs_url}")
         print(f"  MAVSDK:         {pair.mavsdk_url}")
@@ -225,6 +265,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     from coax_sim.plot_log import add_plot_parser
     add_plot_parser(sub)
+    from coax_sim.sweep import add_sweep_parser
+    add_sweep_parser(sub)
     return ap
 
 

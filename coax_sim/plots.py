@@ -206,6 +206,20 @@ def estimation_error(data: Any, limits: Limits) -> Figure:
     return fig
 
 
+def wind(data: Any, limits: Limits) -> Figure:
+    """The air's velocity at the vehicle (NED, as --wind gives it) and the airspeed."""
+    fig, axs = _panels(data, 2, "Wind at the vehicle (simulator truth)")
+    n = min(len(data.wind), len(data.t))
+    t, ned = data.t[:n], frames.enu_to_ned(data.wind[:n])
+    for k, name in enumerate(("north", "east", "down")):
+        _line(axs[0], t, ned[:, k], lw=0.9, label=name)
+    axs[0].set_ylabel("wind [m/s, NED]")
+    _line(axs[1], t, data.airspeed[:n], lw=0.9, color="C3", label="airspeed")
+    axs[1].set_ylabel("airspeed [m/s]")
+    _legend(axs)
+    return fig
+
+
 FIGURES: dict[str, Callable[[Any, Limits], Figure]] = {
     "trajectory_3d": trajectory_3d, "position": position, "attitude": attitude, "controls": controls,
     "tracking_error": tracking_error}
@@ -214,8 +228,9 @@ SENSOR_FIGURES: dict[str, Callable[[Any, Limits], Figure]] = {
 
 
 def figures(data: Any, limits: Limits) -> dict[str, Figure]:
-    """Every figure of the flight (the sensor ones only for EKF flights), by file stem."""
-    makers = {**FIGURES, **(SENSOR_FIGURES if has_sensors(data) else {})}
+    """Every figure of the flight (the sensor ones only for EKF flights, the wind only with wind),
+    by file stem."""
+    makers = {**FIGURES, **(SENSOR_FIGURES if has_sensors(data) else {}), **({"wind": wind} if len(data.wind) else {})}
     return {name: make(data, limits) for name, make in makers.items()}
 
 

@@ -9,6 +9,10 @@ so only the flight stack (its guarded fallback, the EKF's checks) answers them.
 A push (``sitl.disturbance.Push``) is the core's too (``SimulatorCore.schedule_push``);
 ``fly_pushed`` flies a scenario with one and the same seed without it, and adds the pushed
 flight's deviation from the free one to its metrics (``metrics.push_metrics``).
+
+Wind (``sitl.wind.WindConfig``) is the core's as well; a windy flight's data get the air's
+velocity and the airspeed per step (``FlightData.wind``, ``airspeed``; empty in still air) and its
+metrics the settings (key "wind").
 """
 from __future__ import annotations
 
@@ -29,6 +33,7 @@ from coax_sim.scenarios import ScenarioDriver, ScenarioParams, build_script, gro
 from sitl.core import SimulatorCore, crash_text, fault_text
 from sitl.disturbance import Push
 from sitl.fault_schedule import Fault
+from sitl.wind import WindConfig
 
 # sim s after the script's land command before an in-process flight gives up waiting for the
 # disarm (the flight ends at the disarm; an EKF helix lands from its top in about 21 s)
@@ -55,6 +60,9 @@ class FlightData:
     imu: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
     gps: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
     baro: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    # the air's velocity (m/s, W z up) and the body CoM's airspeed (m/s) per step; no rows in still air
+    wind: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    airspeed: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def save(self, path) -> None:
         np.savez_compressed(path, **{k: v for k, v in self.__dict__.items()})
@@ -75,18 +83,20 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         estimator: str = "truth", sensor_preset: str = "paper", seed: int = 0,
         progress: Callable[[str], None] | None = None,
         progress_every_s: float = 10.0, max_time_s: float | None = None,
-        command_delay: int = 0, faults: Sequence[Fault] = (), push: Push | None = None) -> FlightResult:
+        command_delay: int = 0, faults: Sequence[Fault] = (), push: Push | None = None,
+        wind: WindConfig | None = None) -> FlightResult:
     """Fly a scenario in one process and return the flight data and metrics.
 
     ``command_delay`` (0 or 1 controller periods) makes the loop's latency real: the command
     computed at step k acts during step k + 1. ``faults`` are applied at their sim times, the
-    ``push`` during its interval.
+    ``push`` during its interval; ``wind``: the air (None: still air).
     """
     if estimator not in ESTIMATORS:
         raise ValueError(f"unknown estimator {estimator!r}; choose from {', '.join(ESTIMATORS)}")
     wall0 = time.perf_counter()
     ap_airframe = autopilot_airframe or plant_airframe
-    core = SimulatorCore(plant_airframe, seed=seed, sensor_preset=sensor_preset, sensors=estimator == "ekf")
+    core = SimulatorCore(plant_airframe, seed=seed, sensor_preset=sensor_preset, sensors=estimator == "ekf",
+                         wind=wind)
     core.schedule(faults)
     core.schedule_push(push)
     plant = core.plant
@@ -104,6 +114,8 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
         t=(), truth=(18,), estimate=(16,), reference=(15,), reference_yaw=(3,), q_ref=(8,),
         command=(4,), applied=(4,)).items()}
     phases = np.empty(n_max, dtype=object)
+    n_air = n_max if wind is not None else 0
+    air = {"wind": np.zeros((n_air, 3)), "airspeed": np.zeros(n_air)}
     next_report = progress_every_s
     events: list[tuple[float, int, str]] = []
     disarmed_at = None
@@ -135,6 +147,8 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
             wire_cmd, pending = pending, wire_cmd  # what acts now was computed one period ago
         core.apply(wire_cmd, armed)
         rows["applied"][k] = core.applied_inputs()
+        if wind is not None:
+            air["wind"][k], air["airspeed"][k] = core.wind_w, core.airspeed
         phases[k] = phase = stack.phase.value
         core.advance()
         for event in core.take_events():
@@ -154,11 +168,13 @@ def fly(scenario: str, *, params: ScenarioParams = ScenarioParams(), plant_airfr
                 break
     n = k + 1
     data = FlightData(**{key: v[:n] for key, v in rows.items()}, phase=phases[:n].astype(str),
-                      tracking=script.tracking, **log.arrays())
+                      tracking=script.tracking, **log.arrays(), **{key: v[:n] for key, v in air.items()})
     crash = crash_text(plant.crash) if plant.crash is not None else None
     out = run_metrics(data, plant_airframe, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=dt, wall_time_s=time.perf_counter() - wall0,
                       sensor_preset=sensor_preset, crash=crash, faults=faults)
+    if wind is not None:
+        out["wind"] = wind.settings()
     return FlightResult(data, out, crash, fault_text(plant.fault) if plant.fault is not None else None, events)
 
 

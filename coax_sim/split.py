@@ -22,10 +22,11 @@ from coax_model.airframe import load_airframe
 from coax_sim.metrics import run_metrics
 from coax_sim.runner import FlightData, FlightResult
 from coax_sim.scenarios import ScenarioParams, build_script, ground_position
-from sitl.cli import fault_argv
+from sitl.cli import fault_argv, wind_argv
 from sitl.core import CRASH_PREFIX, FAULT_PREFIX
 from sitl.fault_schedule import Fault
 from sitl.truth_log import TRUTH_FILE, read_truth
+from sitl.wind import WindConfig
 
 READY_TIMEOUT_S = 30.0
 
@@ -45,14 +46,16 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
               estimator: str = "ekf", sensor_preset: str = "paper", seed: int = 0, instance: int = 0,
               speed_factor: float = 0.0, controller: ControllerConfig = ControllerConfig(),
               cpu: int | None = None, timeout_s: float = 600.0, progress=None,
-              faults: Sequence[Fault] = ()) -> FlightResult:
+              faults: Sequence[Fault] = (), wind: WindConfig | None = None) -> FlightResult:
     """Run both processes for one scenario; returns the merged flight and its metrics. The
     autopilot gets ``params`` and ``controller`` as its flags (ValueError for a controller
-    setting no flag carries), the simulator ``faults`` as its ``--fault`` flags."""
+    setting no flag carries), the simulator ``faults`` as its ``--fault`` flags and ``wind`` as its
+    wind flags (the data then get the truth log's wind and airspeed, the metrics the settings)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     py = sys.executable
     sim_cmd = [py, "-m", "sitl.cli", "serve", "--instance", str(instance), "--speed-factor", str(speed_factor),
-               "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir), *fault_argv(faults)]
+               "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir), *fault_argv(faults),
+               *wind_argv(wind)]
     ap_cmd = [py, "-m", "autopilot.app.cli", "run", "--instance", str(instance), "--scenario", scenario,
               "--estimator", estimator, "--log-dir", str(out_dir), *SCENARIO_FLAGS.argv(params),
               *CONTROLLER_FLAGS.argv(controller)]
@@ -101,13 +104,15 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
     ap_af = load_airframe(ap_airframe_path)
     plant_af = load_airframe(airframe_path)
     script = build_script(scenario, ground_position(ap_af), params)
-    data = merge_logs(out_dir, script.tracking)
+    data = merge_logs(out_dir, script.tracking, wind=wind is not None)
     events = simulator_events(out_dir)
     crash = next((text for _, _, text in events if text.startswith(CRASH_PREFIX)), None)
     fault = next((text for _, _, text in events if text.startswith(FAULT_PREFIX)), None)
     out = run_metrics(data, plant_af, scenario=scenario, seed=seed, estimator=estimator,
                       feedforward=controller.feedforward, dt=data.t[1] - data.t[0],
                       wall_time_s=wall, sensor_preset=sensor_preset, mode="split", crash=crash, faults=faults)
+    if wind is not None:
+        out["wind"] = wind.settings()
     (out_dir / "metrics.json").write_text(json.dumps(out, indent=2) + "\n")
     return FlightResult(data, out, crash, fault, events)
 
@@ -123,10 +128,11 @@ def simulator_events(out_dir: Path) -> list[tuple[float, int, str]]:
     return [(t, severity(text), text) for t, text in read_truth(out_dir / TRUTH_FILE).events]
 
 
-def merge_logs(out_dir: Path, tracking: tuple[float, float]) -> FlightData:
+def merge_logs(out_dir: Path, tracking: tuple[float, float], wind: bool = False) -> FlightData:
     """One FlightData from the simulator's truth log and the autopilot's log, rows matched by
     time stamp: the steps both logged (the simulator also logs the steps it free-ran before the
-    autopilot's first reply, or held while it was gone). Raises if they share none."""
+    autopilot's first reply, or held while it was gone). ``wind``: with the truth log's wind and
+    airspeed rows (else none, as an in-process flight in still air). Raises if they share none."""
     sim = read_truth(out_dir / TRUTH_FILE)
     with np.load(out_dir / "autopilot.npz") as ap:
         us_sim, us_ap = np.round(sim.t * 1e6).astype(np.int64), np.round(ap["t"] * 1e6).astype(np.int64)
@@ -135,6 +141,8 @@ def merge_logs(out_dir: Path, tracking: tuple[float, float]) -> FlightData:
             raise ValueError("the two logs share no time stamp")
         empty = {"imu": np.zeros((0, 7)), "gps": np.zeros((0, 7)), "baro": np.zeros((0, 2))}
         raw = {k: ap[k] if k in ap.files else v for k, v in empty.items()}
+        if wind:
+            raw.update(wind=sim.wind[i], airspeed=sim.airspeed[i])
         return FlightData(t=ap["t"][j], truth=sim.state[i], estimate=ap["estimate"][j],
                           reference=ap["reference"][j], reference_yaw=ap["reference_yaw"][j],
                           q_ref=ap["q_ref"][j], command=ap["command"][j], applied=sim.applied[i],

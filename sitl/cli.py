@@ -3,7 +3,8 @@
 Without a subcommand (or with ``serve``) it runs the simulator: it listens on TCP
 4560+instance for one autopilot speaking PX4's simulator protocol (docs/protocol.md), in
 lockstep. ``open-loop`` integrates the plant under an input table. ``--fault`` schedules
-failures in sim time (``add_fault_flag``, shared with ``coax-sim fly`` and ``run``).
+failures in sim time (``add_fault_flag``, shared with ``coax-sim fly`` and ``run``); ``--wind``,
+``--turbulence`` and ``--gust`` set the air (``add_wind_flags``, shared the same way).
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from sitl.fault_schedule import Fault, parse_faults
 from sitl.open_loop import OUTPUT_COLUMNS, open_loop
 from sitl.plant import PlantOptions
 from sitl.step_limit import check_step
+from sitl.wind import W20_KNOTS, Turbulence, WindConfig, parse_gust, parse_wind
 
 if TYPE_CHECKING:
     from sitl.core import SimulatorCore
@@ -69,6 +71,50 @@ def fault_argv(faults: Sequence[Fault]) -> list[str]:
     return [a for spec in specs for a in ("--fault", spec)]
 
 
+def add_wind_flags(parser: argparse.ArgumentParser, note: str = "") -> None:
+    """``--wind N,E,D``, ``--turbulence SEVERITY``, ``--gust T,DUR,N,E,D`` (repeatable), then ``note``
+    in the first's help (docs/model.md "Wind")."""
+    parser.add_argument("--wind", metavar="N,E,D",
+                        help="steady wind: the air's velocity, m/s NED (PX4 SIH's convention: 5,0,0 is air moving "
+                             "north, pushing the vehicle north; a negative first value: --wind=-5,0,0)"
+                             + (f". {note}" if note else ""))
+    parser.add_argument("--turbulence", choices=tuple(W20_KNOTS),
+                        help="Dryden turbulence, MIL-F-8785C low altitude: W20 = 15 / 30 / 45 kt")
+    parser.add_argument("--gust", action="append", default=[], metavar="T,DUR,N,E,D",
+                        help="a 1-cosine gust from T s for DUR s, peaking at N,E,D m/s (NED) at T + DUR/2 "
+                             "(repeatable), e.g. 10,2,0,4,0")
+
+
+def wind_flags(args: argparse.Namespace) -> WindConfig | None:
+    """The air the wind flags ask for (None: none given, still air); InputError (one line naming
+    the flag and its value) for a bad one."""
+    if args.wind is None and args.turbulence is None and not args.gust:
+        return None
+    try:
+        steady = parse_wind(args.wind) if args.wind is not None else WindConfig().steady
+        gusts = tuple(parse_gust(g) for g in args.gust)
+    except ValueError as e:
+        raise InputError(str(e)) from None
+    turbulence = Turbulence(args.turbulence) if args.turbulence is not None else None
+    return WindConfig(steady=steady, turbulence=turbulence, gusts=gusts)
+
+
+def wind_argv(wind: WindConfig | None) -> list[str]:
+    """The wind flags that ask for ``wind`` (exactly: numbers as repr), for a coax-sitl command
+    line; ValueError for what no flag carries (a height profile, a turbulence altitude)."""
+    if wind is None:
+        return []
+    turbulence = wind.turbulence
+    if wind.profile is not None or (turbulence is not None and turbulence != Turbulence(turbulence.severity)):
+        raise ValueError("no coax-sitl flag carries a wind height profile or a turbulence altitude")
+    argv = ["--wind=" + ",".join(map(repr, wind.steady.ned_mps))]
+    if wind.turbulence is not None:
+        argv += ["--turbulence", wind.turbulence.severity]
+    for g in wind.gusts:
+        argv.append("--gust=" + ",".join(map(repr, (g.start_s, g.duration_s, *g.peak_ned_mps))))
+    return argv
+
+
 def _open_loop(args: argparse.Namespace) -> int:
     from sitl.core import crash_text, fault_text
 
@@ -89,6 +135,7 @@ def _open_loop(args: argparse.Namespace) -> int:
 
 def _serve(args: argparse.Namespace) -> int:
     faults = fault_flags(args.fault)  # a bad spec: exit 2 before anything starts
+    wind_flags(args)
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
                         format="coax-sitl: %(message)s", stream=sys.stderr)
     with _claim(args):
@@ -100,7 +147,10 @@ def build_core(airframe: Airframe, args: argparse.Namespace, faults: Sequence[Fa
     (``SimulatorCore.schedule``), each logged."""
     from sitl.core import SimulatorCore
 
-    core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset)
+    wind = wind_flags(args)
+    core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset, wind=wind)
+    if wind is not None:
+        logging.info("wind: %s", wind.settings())
     core.schedule(faults)
     for f in faults:
         logging.info("scheduled: %s at t = %g s", describe(f.unit, f.type_, f.instance), f.t)
@@ -209,6 +259,7 @@ def _add_serve_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cpu", type=int, metavar="N", help="pin the process to CPU N")
     p.add_argument("--quiet", action="store_true", help="log warnings only")
     add_fault_flag(p)
+    add_wind_flags(p)
 
 
 def build_parser() -> argparse.ArgumentParser:

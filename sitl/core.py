@@ -39,9 +39,17 @@ A push (``sitl.disturbance.Push``, ``schedule_push``): its force acts on the pla
 (``Plant.external_force_w``) from each tick inside it, set at the start of the tick as a fault
 is, so the samples of that tick (the IMU's specific force) already see it. It draws no random
 numbers: a pushed flight's sensors draw the very noise of the same seed's flight without it.
+
+Wind (``sitl.wind``, ``wind=WindConfig(...)``; None: still air, the plant's air velocity is
+never set): its ``WindField`` is evaluated once per tick, at the start of ``sensor_step`` at the
+tick's time and the vehicle's position, and set as ``Plant.air_velocity_w`` for the whole period
+(held over its physics substeps like the command). ``wind_w`` and ``airspeed`` are the tick's
+values, for the logs. Its turbulence draws from its own stream of ``seed`` (SeedSequence child
+6): a windy flight's sensors draw the very noise of the same seed's flight in still air.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -59,6 +67,10 @@ from sitl.failures import Failures
 from sitl.fault_schedule import Fault
 from sitl.plant import Crash, Plant, PlantOptions
 from sitl.sensors import SensorSuite, truth_from_plant
+from sitl.wind import SteadyWind, WindConfig, WindField
+
+# the simulator's parameters a ground station sets through the autopilot (PX4 SIH's names) -> NED axis
+SIH_WIND_AXES = {"SIH_WIND_N": 0, "SIH_WIND_E": 1}
 
 
 @dataclass(frozen=True)
@@ -99,7 +111,7 @@ class SimulatorCore:
 
     def __init__(self, airframe: Airframe, *, seed: int = 0, sensor_preset: str = "paper",
                  home: Home = Home(), plant_options: PlantOptions = PlantOptions(),
-                 x0: np.ndarray | None = None, sensors: bool = True):
+                 x0: np.ndarray | None = None, sensors: bool = True, wind: WindConfig | None = None):
         self.airframe = airframe
         self.home = home
         self.plant = Plant(airframe, plant_options, x0)
@@ -131,6 +143,29 @@ class SimulatorCore:
         self._faults: list[Fault] = []  # scheduled, not yet applied (sorted by t)
         self._applied: list[SimEvent] = []  # scheduled failures applied, not yet returned by take_events()
         self._push: Push | None = None
+        self.wind = wind
+        self._wind_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(6,)))
+        self._wind = WindField(wind, self.period, self._wind_rng) if wind is not None else None
+        self.wind_w = np.zeros(3)  # the air's velocity of this tick, m/s in W (z up)
+
+    def set_wind_param(self, name: str, value: float) -> str | None:
+        """A ground station's SIH_WIND_N or SIH_WIND_E (relayed by the autopilot): the steady
+        wind's north or east part (m/s, the air's velocity) from the next tick; from still air,
+        a steady wind. None, or why not (an unknown name, a value not finite)."""
+        axis = SIH_WIND_AXES.get(name)
+        if axis is None:
+            return f"unknown simulator parameter {name!r} (known: {', '.join(SIH_WIND_AXES)})"
+        if not math.isfinite(value):
+            return f"{name} = {value}: not a finite number"
+        if self._wind is None:
+            self.wind = WindConfig()
+            self._wind = WindField(self.wind, self.period, self._wind_rng)
+        steady = self._wind.steady_ned
+        steady[axis] = value
+        self._wind.set_steady_ned(steady)
+        n, e, d = (float(x) for x in steady)
+        self.wind = replace(self.wind, steady=SteadyWind((n, e, d)))
+        return None
 
     def inject(self, unit: int, type_: int, instance: int) -> str | None:
         """Apply a failure now (``Failures.inject``): None, or why the simulator does not do it."""
@@ -160,6 +195,11 @@ class SimulatorCore:
     def state(self) -> np.ndarray:
         """The plant state [q (8), qd (8), w1, w2] (a view)."""
         return self.plant.state
+
+    @property
+    def airspeed(self) -> float:
+        """The body CoM's speed through the air this tick, |v - wind_w| (m/s)."""
+        return float(np.linalg.norm(self.plant.qd[:3] - self.wind_w))
 
     @property
     def fault(self) -> str | None:
@@ -194,6 +234,9 @@ class SimulatorCore:
                                           injected_text(f.unit, f.type_, f.instance, self.t)))
         if self._push is not None:
             self.plant.external_force_w = self._push.force_w(self.t)
+        if self._wind is not None:
+            self.wind_w = self._wind.velocity_w(self.t, self.plant.q[:3])
+            self.plant.air_velocity_w = self.wind_w
         need = want_truth or self.sensors is not None
         truth = self._truth() if need else None
         samples = self.sensors.update(truth) if self.sensors is not None and truth is not None else []

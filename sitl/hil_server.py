@@ -400,6 +400,13 @@ class HilServer:
                                    f"control(s) clipped ({self.stats['clipped_values']} so far)")
         elif mid == wire.MSG_COMMAND_LONG:
             self._command(m)
+        elif mid == wire.MSG_PARAM_SET:  # a simulator parameter the autopilot relays (the wind)
+            name, value = wire.decode_sim_param(m)
+            why = self.core.set_wind_param(name, value)
+            if why is None:
+                log.info("%s = %g at t = %.3f s (relayed by the autopilot)", name, value, self.core.t)
+            else:
+                log.warning("PARAM_SET refused: %s", why)
         elif mid < 0:  # MAVLink_bad_data
             self.stats["bad_data"] += 1
 

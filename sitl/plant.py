@@ -25,6 +25,12 @@ body CoM; a push, ``sitl.disturbance``, and later wind): its generalized force i
 body-CoM velocity v_B (B) and nothing on the rates or the hinges (no moment about the body CoM).
 It is constant over each ``step`` call (zero-order hold, as the command); zero, the kernel takes
 the very same path as without it.
+
+Aerodynamic forces (the airframe's ``[aero]``, docs/model.md "Aerodynamics") act on the airspeed
+v_a = v - ``Plant.air_velocity_w`` (m/s, W z-up; still air by default, held over each ``step``
+like the command): the body drag at the body CoM, and the rotor drag (H-force) and the
+induced-velocity thrust change at the rotor hub, through the hub's Jacobian (so they load the
+hinges). With every coefficient zero the kernel takes the very same path as without them.
 """
 from __future__ import annotations
 
@@ -66,8 +72,12 @@ _POS, _QUAT, _HINGE, _NU, _VEL, _OMEGA, _HINGE_RATE, _ROTOR, N_Z = 0, 3, 7, 9, 9
 
 # Layout of the packed configuration vector passed to the compiled kernel.
 (_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
- _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _CRASH_SPEED, _LOCK_P, _LOCK_R, _FORCE) = range(19)
-_N_CFG = _FORCE + 3  # the external force takes 3 slots: [F_x, F_y, F_z] (N, W)
+ _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _CRASH_SPEED, _LOCK_P, _LOCK_R) = range(18)
+# 3 slots each: the external force [F_x, F_y, F_z] (N, W), the air's velocity (m/s, W), the body
+# drag 1/2 rho C_dA per body axis (kg/m); then the rotor coefficients k_d, k_z (N s^2/m) and the
+# hub's height above the roll hinge along the motor z axis (m)
+_FORCE, _AIR, _DRAG, _K_D, _K_Z, _HUB = 18, 21, 24, 27, 28, 29
+_N_CFG = _HUB + 1
 _D2, _D3 = PARAM_NAMES.index("d2"), PARAM_NAMES.index("d3")
 
 # Contact parts (the codes the kernel records) and their names in Crash.part.
@@ -200,6 +210,54 @@ def _contact(Z, R, p, cfg, table, Q, info, record, ws):
             _touch(Z, R, cfg, l, dl_p, dl_r, depth, ROTOR, Q, info, record)
 
 
+@jit
+def _aero(Z, R, u, p, cfg, Q):
+    """Aerodynamic generalized forces (RotorPy's multirotor model, docs/model.md "Aerodynamics").
+
+    Body drag F = -1/2 rho C_dA |v_a| v_a per B axis at the body CoM, v_a = v_B - R' v_air; on
+    the two rotors (one hub, the disc centre: ``_HUB`` along the motor z axis n from the roll
+    hinge) F = -(|w1| + |w2|) (k_d v_t + k_z v_n n), v_n = v_h . n and v_t = v_h - v_n n the
+    hub's airspeed v_h normal to and in the disc plane: the H-force and the thrust lost climbing
+    into the air. The hub's velocity comes from its whole Jacobian J = [I, -[l]x, dl_p, dl_r]
+    and so does the generalized force J' F (in still air its power -F . v_h is never positive)."""
+    ax = R[0, 0] * cfg[_AIR] + R[1, 0] * cfg[_AIR + 1] + R[2, 0] * cfg[_AIR + 2]
+    ay = R[0, 1] * cfg[_AIR] + R[1, 1] * cfg[_AIR + 1] + R[2, 1] * cfg[_AIR + 2]
+    az = R[0, 2] * cfg[_AIR] + R[1, 2] * cfg[_AIR + 1] + R[2, 2] * cfg[_AIR + 2]
+    vx, vy, vz = Z[_VEL] - ax, Z[_VEL + 1] - ay, Z[_VEL + 2] - az  # the body CoM's airspeed, B
+    speed = np.sqrt(vx * vx + vy * vy + vz * vz)
+    Q[0] -= cfg[_DRAG] * speed * vx
+    Q[1] -= cfg[_DRAG + 1] * speed * vy
+    Q[2] -= cfg[_DRAG + 2] * speed * vz
+    w = abs(u[2]) + abs(u[3])
+    kd, kz = cfg[_K_D] * w, cfg[_K_Z] * w
+    if kd == 0.0 and kz == 0.0:
+        return
+    cp, sp = np.cos(Z[_HINGE]), np.sin(Z[_HINGE])
+    cr, sr = np.cos(Z[_HINGE + 1]), np.sin(Z[_HINGE + 1])
+    d2, d3, h = p[_D2], p[_D3], cfg[_HUB]
+    nx, ny, nz = sp * cr, -sr, cp * cr  # the motor z axis (disc normal) in B
+    ex, ey, ez = h * nx, h * ny, h * nz  # the hub from the roll hinge
+    lx, ly, lz = sp * d2 + ex, ey, d3 + cp * d2 + ez  # ... from the body CoM
+    # dl/dtheta_p = e_y x (l - a3) = (lz - d3, 0, -lx); dl/dtheta_r = (cp, 0, -sp) x (e)
+    rx, ry, rz = sp * ey, -sp * ex - cp * ez, cp * ey
+    w0, w1, w2 = Z[_OMEGA], Z[_OMEGA + 1], Z[_OMEGA + 2]
+    tp, tr = Z[_HINGE_RATE], Z[_HINGE_RATE + 1]
+    hx = vx + w1 * lz - w2 * ly + (lz - d3) * tp + rx * tr
+    hy = vy + w2 * lx - w0 * lz + ry * tr
+    hz = vz + w0 * ly - w1 * lx - lx * tp + rz * tr
+    vn = hx * nx + hy * ny + hz * nz
+    c = (kd - kz) * vn  # F = -kd h + (kd - kz) vn n
+    fx, fy, fz = -kd * hx + c * nx, -kd * hy + c * ny, -kd * hz + c * nz
+    Q[0] += fx
+    Q[1] += fy
+    Q[2] += fz
+    Q[3] += ly * fz - lz * fy
+    Q[4] += lz * fx - lx * fz
+    Q[5] += lx * fy - ly * fx
+    Q[6] += (lz - d3) * fx - lx * fz
+    Q[7] += rx * fx + ry * fy + rz * fz
+
+
 _N_WS = 106  # kernel scratch: u 4, Q 8, h 8, M 64, zup 4, contact 9, R 9 (_rhs's layout)
 
 
@@ -231,6 +289,9 @@ def _rhs(Z, cmd, p, cfg, contacts, dZ, ws, info, record):
     if fx != 0.0 or fy != 0.0 or fz != 0.0:  # the external force at the body CoM: R' F on v_B
         for i in range(3):
             Q[i] += R[0, i] * fx + R[1, i] * fy + R[2, i] * fz
+    if (cfg[_DRAG] != 0.0 or cfg[_DRAG + 1] != 0.0 or cfg[_DRAG + 2] != 0.0 or cfg[_K_D] != 0.0
+            or cfg[_K_Z] != 0.0):
+        _aero(Z, R, u, p, cfg, Q)
     if cfg[_GROUND] > 0.5:
         _contact(Z, R, p, cfg, contacts, Q, info, record, ws[88:97])
     if cfg[_LOCK_P] > 0.5 or cfg[_LOCK_R] > 0.5:
@@ -414,6 +475,9 @@ class Plant:
             s.limit_pitch, s.limit_roll, s.stop_stiffness, s.stop_damping,
             float(options.ground), c.stiffness, c.damping, c.friction, c.slip_speed, reach,
             c.crash_speed]
+        a = airframe.aero
+        cfg[_DRAG:_DRAG + 3] = 0.5 * airframe.environment.air_density * np.asarray(a.body_cd_area)
+        cfg[[_K_D, _K_Z, _HUB]] = [a.rotor_drag, a.induced_k_z, geo.d1 + c.rotor_height]
         self._cfg = cfg
         self._z = np.zeros(N_Z)
         self._x = np.zeros(N_X)  # the Euler view, written by the kernel
@@ -472,6 +536,18 @@ class Plant:
         if f.shape != (3,) or not np.all(np.isfinite(f)):
             raise ValueError(f"an external force is 3 finite numbers (N, W), got {force!r}")
         self._cfg[_FORCE:_FORCE + 3] = f
+
+    @property
+    def air_velocity_w(self) -> np.ndarray:
+        """The air's velocity at the vehicle, m/s in W z-up (ENU; a copy; see the module doc)."""
+        return self._cfg[_AIR:_AIR + 3].copy()
+
+    @air_velocity_w.setter
+    def air_velocity_w(self, velocity) -> None:
+        v = np.asarray(velocity, dtype=float)
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"an air velocity is 3 finite numbers (m/s, W), got {velocity!r}")
+        self._cfg[_AIR:_AIR + 3] = v
 
     def set_state(self, X) -> None:
         """Set the state from an Euler state [q (8), qd (8), w1, w2] (``state`` reads it back)."""

@@ -3,9 +3,11 @@ flight goes, and its one reader.
 
 File: the 8 bytes ``MAGIC``, then records, each a one-byte tag and a little-endian payload:
 
-- ``R`` (a row per sensor period), 28 float64: t (s), state (18) = the plant's [q (8), qd (8),
+- ``R`` (a row per sensor period), 32 float64: t (s), state (18) = the plant's [q (8), qd (8),
   w1, w2] at the start of the period, applied (4) = [tau_p, tau_r, w1, w2] as the rigid body
-  receives them, command (4) = the held command, armed (1.0 / 0.0);
+  receives them, command (4) = the held command, armed (1.0 / 0.0), wind (3) = the air's
+  velocity of the period (m/s, W z up; zeros in still air), airspeed (1) = the body CoM's speed
+  through the air (m/s; ``SimulatorCore.airspeed``);
 - ``E`` (an event: a crash, a fault), float64 t (s), uint16 n, then n bytes of UTF-8 text.
 
 Records go out whole through ``coax_cli.logfile`` (flushed every wall second; an event at
@@ -29,10 +31,10 @@ if TYPE_CHECKING:
     from sitl.core import SimulatorCore
 
 TRUTH_FILE = "sim_truth.bin"  # its name in a log folder
-MAGIC = b"COAXTRU\x01"  # format version 1
+MAGIC = b"COAXTRU\x02"  # format version 2 (version 1: rows without wind and airspeed, 28 wide)
 _ROW_TAG, _EVENT_TAG = ord("R"), ord("E")
-_WIDTH = 28  # float64 per row
-_ROW = np.dtype([("tag", "u1"), ("v", "<f8", (_WIDTH,))])  # packed: 1 + 224 bytes
+_WIDTH = 32  # float64 per row
+_ROW = np.dtype([("tag", "u1"), ("v", "<f8", (_WIDTH,))])  # packed: 1 + 256 bytes
 _EVENT = struct.Struct("<dH")
 
 
@@ -55,6 +57,8 @@ class TruthLog(LogFile):
         r[19:23] = core.applied_inputs()
         r[23:27] = core.command
         r[27] = core.armed
+        r[28:31] = core.wind_w
+        r[31] = core.airspeed
         self._sink.append(b"R" + r.tobytes())
 
     def event(self, t: float, text: str) -> None:
@@ -74,6 +78,8 @@ class LoggedTruth:
     applied: np.ndarray  # (n, 4) [tau_p, tau_r, w1, w2] as the rigid body receives them
     command: np.ndarray  # (n, 4) the held command
     armed: np.ndarray  # (n,) bool
+    wind: np.ndarray  # (n, 3) the air's velocity, m/s in W (z up)
+    airspeed: np.ndarray  # (n,) m/s
     events: list[tuple[float, str]]  # (t s, text)
     complete: bool  # False: the file ends in a cut record (a killed process, a failed write)
 
@@ -108,4 +114,5 @@ def read_truth(path: str | os.PathLike) -> LoggedTruth:
             break
     rows = np.concatenate(blocks) if blocks else np.zeros((0, _WIDTH))
     return LoggedTruth(t=rows[:, 0], state=rows[:, 1:19], applied=rows[:, 19:23], command=rows[:, 23:27],
-                       armed=rows[:, 27] != 0.0, events=events, complete=p == end)
+                       armed=rows[:, 27] != 0.0, wind=rows[:, 28:31], airspeed=rows[:, 31], events=events,
+                       complete=p == end)

@@ -6,6 +6,8 @@ import pytest
 from coax_model.airframe import DEFAULT_AIRFRAME, AirframeError, load_airframe
 
 BASE = DEFAULT_AIRFRAME.read_text()
+# the default airframe without its [aero] table: the paper's drag-free plant (docs/model.md#aerodynamics)
+NO_AERO = re.sub(r"\[aero\].*?\n\n", "", BASE, flags=re.S)
 
 
 def assert_names_key_and_file(tmp_path, text: str, key: str) -> None:

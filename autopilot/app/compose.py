@@ -17,6 +17,7 @@ from collections.abc import Mapping
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.app.sim_params import SIM_PARAMS
 from autopilot.commander.actuator_check import ActuatorCheck, ActuatorCheckConfig
 from autopilot.commander.commander import Commander
 from autopilot.commander.config import CommanderConfig
@@ -68,6 +69,7 @@ class Vehicle:
         self.commander, self.battery = self._flight()
         mav = wire.new_mavlink(1 + instance, wire.AUTOPILOT_COMPONENT_ID)
         self.module = MavlinkModule(self.commander, params, mav, battery=self.battery)
+        self._sim_params: list[tuple[str, float]] = []  # set, not yet relayed to the simulator
         params.add_validator(self._check)
         params.subscribe(self._changed)
 
@@ -89,6 +91,11 @@ class Vehicle:
         check = ActuatorCheck(self.airframe, configured(ActuatorCheckConfig, params), dt=stack.controller.dt)
         commander = Commander(stack, navigator, configured(CommanderConfig, params), events, battery, check)
         return commander, battery
+
+    def take_sim_params(self) -> list[tuple[str, float]]:
+        """The simulator's parameters (``sim_params``) set since the last call, in order."""
+        out, self._sim_params = self._sim_params, []
+        return out
 
     def new_flight(self) -> Commander:
         """A new flight: the flight stack (estimator, arming, controller), navigator, commander and
@@ -128,6 +135,8 @@ class Vehicle:
             fence.config = configured(fence.config, params)
         elif name == "MAV_SIGN_CFG":
             self.module.signing.set_enabled(bool(params[name]))
+        elif name in SIM_PARAMS:
+            self._sim_params.append((name, float(_value)))
         elif name in ACTUATOR_PARAMS and commander.actuator_check is not None:
             check = commander.actuator_check
             check.config = configured(check.config, params)
@@ -174,6 +183,9 @@ class MavlinkPilot:
 
     def take_injections(self) -> list[tuple[int, int, int]]:
         return self.vehicle.commander.take_injections()
+
+    def take_sim_params(self) -> list[tuple[str, float]]:
+        return self.vehicle.take_sim_params()
 
     @property
     def failsafe_flags(self) -> FailsafeFlags:

@@ -39,7 +39,7 @@ import queue
 import socket
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -100,6 +100,10 @@ class Pilot(Protocol):
         the simulator to apply (the client relays each as COMMAND_LONG INJECT_FAILURE; an
         in-process runner may call ``SimulatorCore.inject`` with them)."""
 
+    def take_sim_params(self) -> list[tuple[str, float]]:
+        """The simulator's parameters (``autopilot.app.sim_params``: the wind) set since the last
+        call, (name, value) in order, for the simulator to apply (relayed as PARAM_SET)."""
+
     @property
     def done(self) -> bool:
         """The flight is over (the client may stop)."""
@@ -143,6 +147,9 @@ class ScenarioPilot:
 
     def take_injections(self) -> list[tuple[int, int, int]]:
         return []  # scripts schedule their failures on the simulator side (``--fault``)
+
+    def take_sim_params(self) -> list[tuple[str, float]]:
+        return []  # a scenario sets its wind on the simulator side (``--wind``)
 
     def step(self, t: float, samples: list) -> np.ndarray:
         if self.driver is not None:
@@ -341,13 +348,20 @@ class HilClient:
                  "new flight: disarmed, estimator and flight stack reset", file=sys.stderr)
         self._tell(M.MAV_SEVERITY_WARNING, RESTARTED)
 
-    def _relay(self, t: float, injections: list[tuple[int, int, int]]) -> bytes:
-        """The accepted failures as COMMAND_LONG INJECT_FAILURE to the simulator, sent before this
-        step's reply so that the simulator applies them from its next step; each logged (console,
-        ULog)."""
-        if not injections:
+    def _relay(self, t: float, injections: list[tuple[int, int, int]],
+               sim_params: Sequence[tuple[str, float]] = ()) -> bytes:
+        """The accepted failures as COMMAND_LONG INJECT_FAILURE and the simulator's parameters set
+        (the wind) as PARAM_SET to the simulator, sent before this step's reply so that the
+        simulator applies them from its next step; each logged (console, ULog)."""
+        if not injections and not sim_params:
             return b""
         out = b""
+        for name, value in sim_params:
+            out += wire.pack(self.mav, wire.encode_sim_param(name, value))
+            text = f"simulator parameter {name} = {value:g}"
+            self.say(f"autopilot: {text} at t = {t:.3f} s: relayed to the simulator", file=sys.stderr)
+            if self.log is not None and self.log.ulog is not None:
+                self.log.ulog.text(t, M.MAV_SEVERITY_INFO, text)
         for unit, type_, instance in injections:
             out += wire.pack(self.mav, wire.encode_inject_failure(unit, type_, instance))
             text = f"failure injected: {failures.describe(unit, type_, instance)}"
@@ -386,7 +400,7 @@ class HilClient:
         armed = stack.arming.armed
         if truth is not None:
             truth.torques = cmd[:2].copy()
-        relay = self._relay(t, self.pilot.take_injections())
+        relay = self._relay(t, self.pilot.take_injections(), self.pilot.take_sim_params())
         sock.sendall(relay + wire.actuator_controls_frame(self.mav, t_usec, cmd, self.scaling, armed))
         if self.log is not None:
             self.log.record(t, stack, cmd, self.pilot.mode, self.pilot.failsafe_flags)

@@ -44,6 +44,9 @@ metrics come out of the log without re-deriving anything:
 - ``coax_actuator_command``, ``coax_actuator_applied`` (as commanded; as the plant applied them
   after saturation and rotor lag): tau_p, tau_r (N m), w1, w2 (rad/s).
 - ``coax_hinge_encoder``: theta_p, theta_r (rad), the raw servo encoder angles.
+- ``coax_wind``: wind_ned[3] (the air's velocity at the vehicle, m/s NED: the simulator's
+  truth), airspeed (the body CoM's speed through the air, m/s); double; one row per step of a
+  flight with wind, none in still air.
 
 INFO: sys_name, ver_hw, the caller's keys (e.g. scenario, seed, estimator), and ours as text
 (exact reprs): coax_airframe, coax_tau_max (N m), coax_w_max (rad/s), coax_gps_delay_s (s),
@@ -118,6 +121,7 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                          ("baro_pressure_pa", "float")],
     "sensor_mag": [("x", "float"), ("y", "float"), ("z", "float")],
     "coax_hinge_encoder": [("theta_p", "double"), ("theta_r", "double")],
+    "coax_wind": [("wind_ned", "double[3]"), ("airspeed", "double")],
     "battery_status": [("voltage_v", "float"), ("current_a", "float"), ("discharged_mah", "float"),
                        ("remaining", "float")],
     "mavlink_signing": [("unsigned", "uint32_t[2]"), ("bad", "uint32_t[2]"), ("replayed", "uint32_t[2]")],
@@ -263,6 +267,10 @@ class FlightUlog:
         self._w["coax_hinge_encoder"](_us(s.t), s.angles.tolist())
 
     # ---------------------------------------------------------------- events
+    def wind(self, t: float, wind_w: np.ndarray, airspeed: float) -> None:
+        """The air's velocity wind_w (m/s, W z up) and the airspeed (m/s) at sim time t (s)."""
+        self._w["coax_wind"](_us(t), [*frames.enu_to_ned(wind_w), airspeed])
+
     def param(self, name: str, value: int | float) -> None:
         """A parameter changed (dated by the samples logged before it)."""
         self._log.set_param(name, value)
@@ -292,7 +300,8 @@ def write_flight(data: FlightData, path: str | os.PathLike, params: dict[str, in
     """Write an in-process flight (a ``coax_sim.runner.FlightData``) as a ULog, through the
     same recorder. Its raw sensor rows become samples again (GPS: fix 3, eph/epv and
     satellites unknown; baro: pressure and temperature unknown); it holds no EKF internals
-    and no magnetometer, so those topics stay empty. ``texts``: logged messages (t s, syslog
+    and no magnetometer, so those topics stay empty; its wind rows (if any) go to ``coax_wind``.
+    ``texts``: logged messages (t s, syslog
     severity = MAV_SEVERITY, text), e.g. the simulator's crash."""
     delay = airframe.sensors.gps.delay_s
     with FlightUlog(path, params, info, airframe=airframe, home=home, tracking=data.tracking) as log:
@@ -308,6 +317,8 @@ def write_flight(data: FlightData, path: str | os.PathLike, params: dict[str, in
                                  math.nan, math.nan, 0))
         for r in data.baro:
             log.sensor(BaroSample(float(r[0]), math.nan, math.nan, float(r[1]) + home.alt_m))
+        for k in range(len(data.wind)):
+            log.wind(float(data.t[k]), data.wind[k], float(data.airspeed[k]))
         for t, severity, text in texts:
             log.text(t, severity, text)
 
@@ -346,6 +357,9 @@ class LoggedFlight:
     w_max: float  # rotor speed limit, rad/s
     info: dict[str, Any] = field(default_factory=dict)
     params: dict[str, int | float] = field(default_factory=dict)
+    # coax_wind's rows, one per step from the first (as FlightData's; none in still air)
+    wind: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # the air's velocity, m/s W z up
+    airspeed: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m/s
 
 
 def read_flight(path: str | os.PathLike) -> LoggedFlight:
@@ -408,4 +422,6 @@ def read_flight(path: str | os.PathLike) -> LoggedFlight:
         ekf=EstimatorSeries(ekf_t, cols("estimator_states", "states", N_NOMINAL, len(ekf_t)),
                             cols("estimator_states", "covariances", N_ERROR, len(ekf_t)), *innov),
         tau_max=float(info["coax_tau_max"]), w_max=float(info["coax_w_max"]),
-        info=info, params=dict(ulog.initial_parameters))
+        info=info, params=dict(ulog.initial_parameters),
+        wind=frames.ned_to_enu(cols("coax_wind", "wind_ned", 3, 0).reshape(-1, 3)),
+        airspeed=cols("coax_wind", "airspeed", rows=0))

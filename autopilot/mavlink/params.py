@@ -25,6 +25,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.app.sim_params import SimulatorWindConfig
 from autopilot.commander.actuator_check import ActuatorCheckConfig
 from autopilot.commander.config import CommanderConfig
 from autopilot.flight.battery import BatteryConfig
@@ -42,7 +43,7 @@ _MAV_TYPE = {INT32: mavlink.MAV_PARAM_TYPE_INT32, REAL32: mavlink.MAV_PARAM_TYPE
 
 # The configs whose declared parameters make up the table.
 PARAM_OWNERS: tuple[type, ...] = (ControllerConfig, AidingConfig, CommanderConfig, ActuatorCheckConfig, NavigatorConfig,
-                                   GeofenceConfig, BatteryConfig, MavlinkConfig, QgcSetupConfig)
+                                   GeofenceConfig, BatteryConfig, MavlinkConfig, QgcSetupConfig, SimulatorWindConfig)
 PARAM_DEFS: tuple[ParamDef, ...] = collect(PARAM_OWNERS)
 
 

@@ -6,12 +6,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from coax_model.airframe import load_airframe
+from coax_model.airframe import Aero, load_airframe
 from sitl.cli import main
 from sitl.open_loop import OUTPUT_COLUMNS
 from sitl.plant import Crash, Plant, PlantOptions, contact_points
 
-AF = load_airframe()
+AF = load_airframe().replace(aero=Aero())  # the paper's rigid model: no aerodynamic force
 HULL_HALF = min(abs(c) for pt in AF.contact.hull for c in pt)  # the hull's smallest half-extent, m
 SAG = AF.total_mass * AF.environment.g / AF.contact.stiffness  # the whole weight on one point, m
 

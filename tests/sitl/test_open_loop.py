@@ -92,7 +92,7 @@ def test_console_script_help():
     (["--dt", "inf"], "--dt inf s: the step must be a positive number"),
     (["--dt", "0.3"], "--dt 0.3 s: RK4 is unstable above 1.63 ms for this airframe: its stiffest mode, "
                       "|lambda| = 1599/s resting on its feet"),
-    (["--dt", "0.006", "--no-ground"], "above 5.11 ms for this airframe: its stiffest mode, |lambda| = 509/s hovering"),
+    (["--dt", "0.006", "--no-ground"], "above 5.05 ms for this airframe: its stiffest mode, |lambda| = 514/s hovering"),
     (["--x0", "z=nan"], "--x0: 'z=nan': not finite"),
     (["--x0", "phi=inf,z=1"], "--x0: 'phi=inf': not finite"),
 ])

@@ -6,15 +6,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from coax_model.airframe import Environment, load_airframe
+from coax_model.airframe import Aero, Environment, load_airframe
 from coax_model.dynamics import energy, rigid_qdd
 from coax_model.kinematics import momentum, rot_x, rot_y
 from sitl.cli import main
 from sitl.open_loop import OUTPUT_COLUMNS
 from sitl.plant import Plant, PlantOptions
 from sitl.sensors import truth_from_plant
+from tests.airframe_checks import NO_AERO
 
-AF = load_airframe()
+AF = load_airframe().replace(aero=Aero())  # the paper's rigid model: no aerodynamic force
 FREE = PlantOptions(ideal_actuators=True, ground=False)
 NO_GRAVITY = AF.replace(environment=Environment(g=0.0),
                         servo=dataclasses.replace(AF.servo, limit_pitch=3.0, limit_roll=3.0))
@@ -84,8 +85,9 @@ def test_open_loop_pitch_flip_in_free_fall_through_the_csv(tmp_path):
     energy column constant (relative to the kinetic energy, 1e-9), theta past +-90 deg."""
     f = tmp_path / "zero.csv"
     f.write_text("t,tau_p,tau_r,w1,w2\n0,0,0,0,0\n3,0,0,0,0\n")
-    out = tmp_path / "out.csv"
-    assert main(["open-loop", "--inputs", str(f), "--out", str(out), "--no-ground",
+    out, rigid = tmp_path / "out.csv", tmp_path / "rigid.toml"
+    rigid.write_text(NO_AERO)
+    assert main(["open-loop", "--inputs", str(f), "--out", str(out), "--no-ground", "--airframe", str(rigid),
                  "--x0", "z=100,theta_dot=2.5"]) == 0
     rows = list(csv.reader(out.open()))
     arr = np.array(rows[1:], float)

@@ -5,12 +5,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from coax_model.airframe import Environment, load_airframe
+from coax_model.airframe import Aero, Environment, load_airframe
 from coax_model.dynamics import hover_input
 from coax_model.kinematics import momentum
 from sitl.plant import Plant, PlantOptions
 
-AF = load_airframe()
+AF = load_airframe().replace(aero=Aero())  # the paper's rigid model: no aerodynamic force
 FREE = PlantOptions(ideal_actuators=True, ground=False)
 NO_STOPS = dataclasses.replace(AF.servo, limit_pitch=1e3, limit_roll=1e3)  # out of reach: the hinges swing freely
 F = np.array([0.3, -0.2, 0.5])  # N, W

@@ -4,12 +4,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from coax_model.airframe import Environment, RigidBody, load_airframe
+from coax_model.airframe import Aero, Environment, RigidBody, load_airframe
 from coax_model.dynamics import bias_forces, energy, hover_input, input_forces, mass_matrix_at
 from coax_model.kinematics import body_chain, momentum
 from sitl.plant import Plant, PlantOptions
 
-AF = load_airframe()
+AF = load_airframe().replace(aero=Aero())  # the paper's rigid model: no aerodynamic force
 FREE = PlantOptions(ideal_actuators=True, ground=False)
 
 

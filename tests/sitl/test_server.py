@@ -194,7 +194,8 @@ def test_a_nan_command_stops_the_physics_and_the_lockstep_goes_on(caplog):
             peer.reply(hs.time_usec, [0.5, 0.5, 0.0, 0.0], armed=True)
             msgs = peer.step()
             assert not statustexts(msgs)  # once
-        assert np.array_equal(srv.core.state, frozen) and np.all(np.isfinite(frozen)) and frozen[11] > 0.9
+        # still rolling when it stopped (the rotor drag of [aero] slows the roll: 0.21 rad/s after 0.2 s)
+        assert np.array_equal(srv.core.state, frozen) and np.all(np.isfinite(frozen)) and frozen[11] > 0.1
         # at rest: the gyro reads its bias and noise only, the accelerometer gravity (not free fall)
         assert np.abs(np.mean(gyro, axis=0)).max() < 0.05
         assert np.linalg.norm(np.mean(acc, axis=0)) == pytest.approx(AF.environment.g, abs=0.3)
@@ -427,3 +428,25 @@ def test_inject_failure_on_the_link_is_applied_at_the_next_step_and_logged(caplo
     text = f"failure injected: gps off at t = {t_inject:.3f} s"
     assert text in caplog.text and "INJECT_FAILURE refused: SENSOR_AIRSPEED" in caplog.text
     assert [(round(t, 6), e) for t, e in rows.events] == [(t_inject, text)]
+
+
+def test_a_relayed_wind_parameter_blows_from_the_next_step_and_a_bad_one_is_refused(caplog):
+    """PARAM_SET SIH_WIND_N / SIH_WIND_E from the autopilot (a ground station's change, relayed):
+    the steady wind's north / east part from the next tick, from still air; an unknown name
+    changes nothing and is logged."""
+    caplog.set_level(logging.INFO, logger="coax_sitl.hil_server")
+    with served(log=False) as srv:
+        peer = RawPeer(PORT)
+        peer.heartbeat()
+        for k in range(60):
+            msgs = peer.step()
+            if k == 20:
+                peer.send(wire.encode_sim_param("SIH_WIND_N", 5.0))
+                peer.send(wire.encode_sim_param("SIH_WIND_X", 1.0))
+            if k == 30:
+                peer.send(wire.encode_sim_param("SIH_WIND_E", -2.0))
+            peer.reply(msgs[-1].time_usec)
+        peer.close()
+    assert srv.core.wind.steady.ned_mps == (5.0, -2.0, 0.0)
+    np.testing.assert_allclose(srv.core.plant.air_velocity_w, [-2.0, 5.0, 0.0])  # W is ENU: north is +y
+    assert "SIH_WIND_N = 5 at t = " in caplog.text and "unknown simulator parameter 'SIH_WIND_X'" in caplog.text

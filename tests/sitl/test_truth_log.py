@@ -16,7 +16,7 @@ from tests.coax_cli.diskfull import fill_disk
 from tests.sitl.rawpeer import RawPeer
 
 AF = load_airframe()
-ROW_BYTES = 1 + 28 * 8
+ROW_BYTES = 1 + 32 * 8
 
 
 def fly(log: TruthLog, n: int, events: dict[int, str] | None = None) -> np.ndarray:

@@ -31,6 +31,7 @@ CASES_FILE = "cases.jsonl"
 # workers keep this process's environment and fly bit for bit as `coax-sim fly` here.
 NANNY_ENVIRON = "distributed.nanny.pre-spawn-environ"
 SAME_BLAS_THREADS = {"MALLOC_TRIM_THRESHOLD_": 65536}
+CONNECT_TIMEOUT_S = 60.0  # for --scheduler to answer and the workers to join
 
 
 class _TimedOut(Exception):
@@ -123,9 +124,16 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     import dask
     from distributed import Client, LocalCluster
     if scheduler:
-        with Client(scheduler) as client:
-            if workers:
-                client.wait_for_workers(workers)
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except OSError as e:
+            raise InputError(f"--scheduler {scheduler}: {e}") from None
+        with client:
+            try:
+                client.wait_for_workers(workers or 1, timeout=CONNECT_TIMEOUT_S)
+            except TimeoutError:
+                raise InputError(f"--scheduler {scheduler}: fewer than {workers or 1} workers after "
+                                 f"{CONNECT_TIMEOUT_S:g} s") from None
             yield client
         return
     with dask.config.set({NANNY_ENVIRON: SAME_BLAS_THREADS}), \

@@ -43,7 +43,8 @@ def levels(rows: list[dict], key: str) -> list[tuple[str, list[dict]]]:
     distinct = sorted({repr(v) for v in values})
     x = _numbers(rows, key)
     if len(distinct) <= MAX_LEVELS or len(x) != len(rows):
-        return [(d, [r for r in rows if repr(r.get(key)) == d]) for d in distinct]
+        groups = [[r for r in rows if repr(r.get(key)) == d] for d in distinct]
+        return [(str(g[0].get(key)), g) for g in groups]
     edges = np.quantile(x, [0, 0.25, 0.5, 0.75, 1])
     groups = []
     for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
@@ -68,7 +69,8 @@ def summary(spec: Spec, rows: list[dict[str, Any]]) -> str:
             continue
         ok = sum(r["status"] == OK for r in sc)
         lines += [f"## {scenario}", "", f"{len(sc)} cases, {ok} ok ({100 * ok / len(sc):.0f} %)", ""]
-        lines += [f"- {n} x {s}" for s, n in _counts(r["status"] for r in sc if r["status"] != OK)] + [""]
+        not_ok = [f"- {n} x {s}" for s, n in _counts(r["status"] for r in sc if r["status"] != OK)]
+        lines += [*not_ok, ""] if not_ok else []
         lines += ["| error | cases | " + " | ".join(f"p{p}" for p in PERCENTILES) + " | max |",
                   "|---|---|" + "---|" * (len(PERCENTILES) + 1)]
         for key in ERRORS:
@@ -125,7 +127,7 @@ def figures(spec: Spec, rows: list[dict[str, Any]], out: Path) -> list[Path]:
                         [100 * sum(r["status"] == OK for r in g[1]) / max(len(g[1]), 1) for g in groups],
                         "o-", label=scenario)
             ax.set(xlabel=key, ylabel="ok, %", ylim=(-5, 105))
-            ax.tick_params(axis="x", labelrotation=30)
+            ax.tick_params(axis="x", labelrotation=45, labelsize="small")
         axes[0][0].legend()
         fig.tight_layout()
         paths.append(out / "success.png")

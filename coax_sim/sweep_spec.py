@@ -17,7 +17,7 @@ import shlex
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from scipy.stats import norm
@@ -87,7 +87,7 @@ def option_argv(key: str, value: Any) -> list[str]:
 
 
 class _Refuse(argparse.ArgumentParser):
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         raise InputError(message)
 
 
@@ -143,7 +143,7 @@ def parse_spec(table: dict[str, Any]) -> Spec:
     if type(settings.get("seed", 0)) is not int or type(settings.get("lhs", False)) is not bool:
         raise SpecError("random.seed: an integer; random.lhs: true or false")
     spec = Spec(scenarios, seeds, table, grid, random, samples, settings.get("seed", 0), settings.get("lhs", False))
-    seen = {}
+    seen: dict[str, str] = {}
     for where, keys in (("", table), ("grid.", grid), ("random.", random)):
         for key in keys:
             if key in seen:

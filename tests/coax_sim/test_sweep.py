@@ -14,6 +14,7 @@ import pytest
 
 from coax_sim.cli import fly_case, main
 from coax_sim.sweep import CASES_FILE, run_case
+from coax_sim.sweep_report import summary
 from coax_sim.sweep_spec import cases, parse_case, parse_spec
 
 REPO = Path(__file__).resolve().parents[2]
@@ -39,6 +40,22 @@ def test_cases_are_scenarios_x_grid_x_seeds_with_the_seed_fastest():
                                "--estimator truth")
     args = parse_case(cs[1])  # coax-sim fly's own parser reads the case
     assert (args.seed, args.hover_time, args.plant_mass_scale, args.estimator) == (4, 2.0, 1.0, "truth")
+    negative = cases(parse_spec({"scenarios": ["hover"], "push": "-0.2,2", "no_integral": True}))[0]
+    assert negative.argv() == ["hover", "--seed", "0", "--push=-0.2,2", "--no-integral"]
+    assert parse_case(negative).push == "-0.2,2"
+
+
+def test_the_summary_puts_the_worst_cases_first_with_their_command_and_rates_each_dispersion():
+    spec = parse_spec({"scenarios": ["hover"], "grid": {"plant_mass_scale": [1.0, 1.2]}, "seeds": [0, 1]})
+    rows = [{"case": c.index, "scenario": "hover", "plant_mass_scale": c.varied["plant_mass_scale"],
+             "goal_error_m": 0.01 * (c.index + 1), "status": "ok" if c.index != 2 else "crashed",
+             "command": c.command()} for c in cases(spec)]
+    text = summary(spec, rows)
+    worst = [line for line in text.splitlines() if line.startswith("- case")]
+    assert [w.split(":")[0] for w in worst] == ["- case 2", "- case 3", "- case 1", "- case 0"]
+    assert "`coax-sim fly hover --seed 0 --plant-mass-scale 1.2`" in text  # case 2 flies alone
+    assert "| 1.0 | 2 | 100 % |" in text and "| 1.2 | 2 | 50 % |" in text
+    assert "| goal_error_m | 4 |" in text and "- 1 x crashed" in text
 
 
 def _random(seed: int, lhs: bool) -> dict:
@@ -120,15 +137,19 @@ def cluster():
     time.sleep(1.0)
     # --no-nanny: the workers keep this environment (the BLAS threads of a single flight: docs/sweeps.md)
     procs += [subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-dashboard", "--no-nanny",
-                                "--listen-address", "tcp://127.0.0.1"], env=env,
+                                "--host", "127.0.0.1"], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for _ in range(2)]
     try:
         yield address
     finally:
-        for p in procs[::-1]:
+        for p in procs[::-1]:  # the workers, then the scheduler
             p.terminate()
         for p in procs:
-            p.wait(timeout=30)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:  # a worker closing gracefully can linger: it has done its part
+                p.kill()
+                p.wait()
 
 
 @pytest.mark.slow

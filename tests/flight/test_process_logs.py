@@ -28,7 +28,10 @@ def test_killed_autopilot_leaves_a_readable_ulog_and_tlog(tmp_path):
         assert hb is not None
         conn.mav.param_request_read_send(hb.get_srcSystem(), 1, b"MIS_TAKEOFF_ALT", -1)
         assert conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=10) is not None
-        time.sleep(3.0)  # ~15 s of sim time at speed factor 5
+        wall_end = time.monotonic() + 120.0  # a backstop only: the wait is in sim time
+        while (m := conn.recv_match(type="ATTITUDE", blocking=True, timeout=5)) is None or m.time_boot_ms < 10_000:
+            assert time.monotonic() < wall_end, "the vehicle's clock never reached 10 s"
+        time.sleep(1.5)  # > the ULog's flush period (1 s wall): what came before is on disk
         autopilot = pair.procs[1]
         t_kill = time.monotonic()
         os.kill(autopilot.pid, signal.SIGKILL)

@@ -44,8 +44,8 @@ class Pair:
                        "--log-dir", str(self.out_dir), "--gcs-host", gcs_host, *autopilot_args]
         if airframe:
             self.sim_cmd += ["--airframe", airframe]
-        if autopilot_airframe or airframe:
-            self.ap_cmd += ["--airframe", autopilot_airframe or airframe]
+        if ap_airframe := autopilot_airframe or airframe:
+            self.ap_cmd += ["--airframe", ap_airframe]
         if params_file is not None:
             self.ap_cmd += ["--params-file", str(params_file)]
         if cpu is not None:

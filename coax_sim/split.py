@@ -44,18 +44,18 @@ def fly_split(scenario: str, *, out_dir: Path, params: ScenarioParams = Scenario
               airframe_path: str | None = None, autopilot_airframe_path: str | None = None,
               estimator: str = "ekf", sensor_preset: str = "paper", seed: int = 0, instance: int = 0,
               speed_factor: float = 0.0, controller: ControllerConfig = ControllerConfig(),
-              cpu: int | None = None, timeout_s: float = 600.0, progress=None,
+              controller_preset: str | None = None, cpu: int | None = None, timeout_s: float = 600.0, progress=None,
               faults: Sequence[Fault] = ()) -> FlightResult:
     """Run both processes for one scenario; returns the merged flight and its metrics. The
-    autopilot gets ``params`` and ``controller`` as its flags (ValueError for a controller
-    setting no flag carries), the simulator ``faults`` as its ``--fault`` flags."""
+    autopilot gets ``params``, ``controller`` and ``controller_preset`` (``--controller``) as its
+    flags (ValueError for a controller setting no flag carries), the simulator ``faults`` as its ``--fault`` flags."""
     out_dir.mkdir(parents=True, exist_ok=True)
     py = sys.executable
     sim_cmd = [py, "-m", "sitl.cli", "serve", "--instance", str(instance), "--speed-factor", str(speed_factor),
                "--seed", str(seed), "--sensor-preset", sensor_preset, "--log-dir", str(out_dir), *fault_argv(faults)]
     ap_cmd = [py, "-m", "autopilot.app.cli", "run", "--instance", str(instance), "--scenario", scenario,
               "--estimator", estimator, "--log-dir", str(out_dir), *SCENARIO_FLAGS.argv(params),
-              *CONTROLLER_FLAGS.argv(controller)]
+              *CONTROLLER_FLAGS.argv(controller), *(("--controller", controller_preset) if controller_preset else ())]
     if airframe_path:
         sim_cmd += ["--airframe", airframe_path]
     ap_airframe_path = autopilot_airframe_path or airframe_path

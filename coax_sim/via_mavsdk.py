@@ -138,6 +138,7 @@ def _run_script(cmd: list[str], log_path: Path, say) -> int:
     """Run a gcs_script; its output goes to log_path, its progress lines also to ``say``."""
     with open(log_path, "w") as log:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        assert proc.stdout is not None  # stdout=PIPE
         t_end = time.monotonic() + SCRIPT_WALL_S
         try:
             for line in proc.stdout:

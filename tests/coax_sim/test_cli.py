@@ -34,3 +34,17 @@ def test_fly_with_the_paper_controller_logs_its_parameters(tmp_path, capsys):
     assert {k: logged[k] for k in CONTROLLER_PRESETS["paper"]} == CONTROLLER_PRESETS["paper"]
     assert coax_sim(["fly", "takeoff", "--out", str(tmp_path)]) == 0
     assert ULog(str(tmp_path / "flight.ulg")).initial_parameters["COAX_XY_BW"] == pytest.approx(0.7)
+
+
+@pytest.mark.slow  # starts coax-sitl and coax-autopilot
+def test_a_split_flight_with_the_paper_controller_passes_it_to_the_autopilot(tmp_path):
+    """`coax-sim fly --mode split --controller paper` once raised TypeError: fly_split did not
+    take the preset. The autopilot's log holds the preset's parameters."""
+    from pyulog import ULog
+
+    from autopilot.flight.control.design import CONTROLLER_PRESETS
+
+    assert coax_sim(["fly", "takeoff", "--mode", "split", "--controller", "paper", "--instance", "56",
+                     "--out", str(tmp_path)]) == 0
+    logged = ULog(str(tmp_path / "autopilot.ulg")).initial_parameters
+    assert {k: logged[k] for k in CONTROLLER_PRESETS["paper"]} == CONTROLLER_PRESETS["paper"]

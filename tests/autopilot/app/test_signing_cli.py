@@ -17,7 +17,7 @@ from coax_cli.signing_key import read_key_file
 from coax_sim import cli as sim_cli
 
 NO_SIM = "tcp:127.0.0.1:1"  # nothing listens there
-INSTANCE = 162  # this file's: GCS link port 18732
+INSTANCE = 57  # this file's (below the baseline's 60-249): GCS link port 18627
 KEY_HEX = "00112233445566778899aabbccddeeff" * 2
 
 

@@ -106,7 +106,7 @@ def test_speed_factor_paces_sim_time():
         peer = RawPeer(4569, connect_timeout=60)
         peer.heartbeat()
         t0 = None
-        for k in range(51):
+        for k in range(251):
             msgs = peer.step(timeout=5)
             if k == 0:
                 t0 = time.monotonic()
@@ -118,7 +118,9 @@ def test_speed_factor_paces_sim_time():
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert 0.18 < wall < 1.0  # 50 steps of 4 ms at 1x
+    # 250 steps of 4 ms at 1x: 1 s; the pacer catches up a late start (under load the first
+    # step came ~35 ms late and the next 50 took 0.166 s), so over a second that is a few per cent
+    assert 0.9 < wall < 2.0
 
 
 def test_bad_options_are_clear_errors():

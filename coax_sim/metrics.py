@@ -17,11 +17,10 @@ from coax_link.failures import describe
 from coax_model.airframe import Airframe
 from coax_sim.scenarios import GOALS
 from sitl.disturbance import Push
-from sitl.fault_schedule import Fault
+from sitl.fault_schedule import TICK_TOL_S, Fault
 
 GOAL_RADIUS_M = 0.25  # a goal's tolerance on the true state, m (docs/control.md, "Goals")
 GOAL_GPS_SIGMAS = 3.0  # an EKF flight's tolerance grows by this many times its GPS error (RMS)
-TICK_TOL_S = 1e-9  # a fault at T is applied at the first step at or after T - this (SimulatorCore.sensor_step)
 
 
 def attitude_error_deg(euler_true: np.ndarray, euler_ref: np.ndarray) -> np.ndarray:

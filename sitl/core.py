@@ -56,7 +56,7 @@ from coax_model.samples import TruthSample
 from sitl.battery import STATUS_RATE_HZ, BatteryModel
 from sitl.disturbance import Push
 from sitl.failures import Failures
-from sitl.fault_schedule import Fault
+from sitl.fault_schedule import TICK_TOL_S, Fault
 from sitl.plant import Crash, Plant, PlantOptions
 from sitl.sensors import SensorSuite, truth_from_plant
 
@@ -185,7 +185,7 @@ class SimulatorCore:
         (None without sensors when ``want_truth`` is False: it costs a model evaluation)."""
         if self._sensed:
             raise RuntimeError(f"sensor_step() called twice at tick {self.tick}; call advance() first")
-        while self._faults and self._faults[0].t <= self.t + 1e-9:
+        while self._faults and self._faults[0].t <= self.t + TICK_TOL_S:
             f = self._faults.pop(0)
             why = self.inject(f.unit, f.type_, f.instance)
             if why is not None:

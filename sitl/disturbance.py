@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sitl.fault_schedule import TICK_TOL_S  # a tick at t is inside the push if start - this <= t < end - this
+
 MAX_PUSH_N = 100.0  # |force_n| above this is refused (about 13 g on the paper's 0.75 kg vehicle)
-TICK_TOL_S = 1e-9  # a tick at t is inside the push if start - this <= t < end - this (as faults)
 
 
 @dataclass(frozen=True)

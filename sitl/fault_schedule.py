@@ -14,6 +14,9 @@ from typing import NamedTuple
 from coax_link import failures as f
 from coax_link.failures import TYPES, UNITS  # the short names
 
+# a fault (or a push) at T acts from the first tick at or after T - this: a tick time summed from
+# 4 ms steps may fall a rounding error short of T
+TICK_TOL_S = 1e-9
 _SPEC = re.compile(r"t=([^:]*):([a-z]+)(\d*):([a-z]*)")
 
 

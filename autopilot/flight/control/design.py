@@ -25,8 +25,9 @@ from coax_model.linearize import linearize
 # The paper's weights (12 listed for 16 states): position, attitude, servo angles, then rates.
 PAPER_Q = (200.0, 200.0, 50.0, 5.0, 5.0, 2.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 PAPER_R = (4.0, 4.0, 2.0, 2.0)
-# Our default differs from the paper's in the roll and pitch weights (docs/control.md, "Designed
-# for the estimate"): 50 instead of 5; the horizontal weights follow COAX_XY_BW.
+# Our default differs from the paper's (docs/control.md, "Designed for the estimate"): roll and
+# pitch weights 150 instead of 5, x and y integral weights 100 instead of 20, and the horizontal
+# position and velocity weights follow COAX_XY_BW.
 DEFAULT_ATTITUDE_WEIGHT = 150.0
 DEFAULT_Q = PAPER_Q[:3] + (DEFAULT_ATTITUDE_WEIGHT, DEFAULT_ATTITUDE_WEIGHT) + PAPER_Q[5:]
 PAPER_Q_INT = (20.0, 20.0, 20.0)  # ours (the paper has no integral action): the earlier default
@@ -88,7 +89,7 @@ class ControllerConfig:
         "COAX_XY_BW", 0.7, 0.0, 5.0, "Hz",
         "nominal bandwidth of the horizontal position loop: the LQR weights on x, y and their rates are those "
         "that give a double integrator, tilted through the roll and pitch weights, this natural frequency at "
-        "damping 1 (lower: less attitude jitter from the EKF's position noise, more drift under a push); "
+        "damping 1.6 (XY_DAMPING; lower: less attitude jitter from the EKF's position noise, more drift under a push); "
         "0: the weights COAX_LQR_Q_X, _Y, _DX, _DY as set (the paper's design)", group=PARAM_GROUP)
     xy_filter_tau_s: float = param(
         "COAX_XY_TAU", 0.9, 0.0, 10.0, "s",

@@ -43,10 +43,10 @@ def levels(rows: list[dict], key: str) -> list[tuple[str, list[dict]]]:
     distinct = sorted({repr(v) for v in values})
     x = _numbers(rows, key)
     if len(distinct) <= MAX_LEVELS or len(x) != len(rows):
-        groups = [[r for r in rows if repr(r.get(key)) == d] for d in distinct]
-        return [(str(g[0].get(key)), g) for g in groups]
+        by_value = [[r for r in rows if repr(r.get(key)) == d] for d in distinct]
+        return [(str(g[0].get(key)), g) for g in by_value]
     edges = np.quantile(x, [0, 0.25, 0.5, 0.75, 1])
-    groups = []
+    groups: list[tuple[str, list[dict]]] = []
     for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
         inside = [r for r in rows if lo <= r[key] < hi or i == 3 and r[key] == hi]
         groups.append((f"[{lo:.4g}, {hi:.4g}{']' if i == 3 else ')'}", inside))

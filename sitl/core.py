@@ -157,14 +157,14 @@ class SimulatorCore:
             return f"unknown simulator parameter {name!r} (known: {', '.join(SIH_WIND_AXES)})"
         if not math.isfinite(value):
             return f"{name} = {value}: not a finite number"
+        config = self.wind or WindConfig()
         if self._wind is None:
-            self.wind = WindConfig()
-            self._wind = WindField(self.wind, self.period, self._wind_rng)
+            self._wind = WindField(config, self.period, self._wind_rng)
         steady = self._wind.steady_ned
         steady[axis] = value
         self._wind.set_steady_ned(steady)
         n, e, d = (float(x) for x in steady)
-        self.wind = replace(self.wind, steady=SteadyWind((n, e, d)))
+        self.wind = replace(config, steady=SteadyWind((n, e, d)))
         return None
 
     def inject(self, unit: int, type_: int, instance: int) -> str | None:

@@ -41,6 +41,10 @@ class Environment:
 class RigidBody:
     mass: float  # kg
     inertia: tuple[float, float, float]  # principal moments in the body's own frame, kg m^2
+    # The main body's only (optional key of [body]; the other bodies refuse it): where its CoM
+    # sits from the point the model puts it at (on the hinge line), m in B (FLU). The plant
+    # applies the gravity moment this causes (sitl/plant.py, docs/model.md "CoM offset").
+    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -211,6 +215,12 @@ class Airframe:
         return self.body.mass + self.arm_s2.mass + self.arm_s1.mass + self.motor.mass
 
     @property
+    def hub_height(self) -> float:
+        """The rotor hub (disc centre, where the aerodynamic rotor forces act) from the roll hinge
+        along the motor z axis, m: d1 + contact.rotor_height."""
+        return self.geometry.d1 + self.contact.rotor_height
+
+    @property
     def rest_height(self) -> float:
         """Body-CoM height (m) at which the level vehicle rests in static equilibrium on its
         lowest landing points (servos centred, rotors off)."""
@@ -234,9 +244,21 @@ class Airframe:
         """A copy with every body's mass and inertia scaled (model-error studies)."""
         def sc(rb: RigidBody) -> RigidBody:
             ixx, iyy, izz = rb.inertia
-            return RigidBody(rb.mass * mass, (ixx * inertia, iyy * inertia, izz * inertia))
+            return dataclasses.replace(rb, mass=rb.mass * mass, inertia=(ixx * inertia, iyy * inertia, izz * inertia))
         return self.replace(body=sc(self.body), arm_s2=sc(self.arm_s2), arm_s1=sc(self.arm_s1),
                             motor=sc(self.motor), name=f"{self.name}*m{mass:g}*I{inertia:g}")
+
+    def com_shifted(self, dx: float, dy: float, dz: float = 0.0) -> Airframe:
+        """A copy whose main body's CoM sits (dx, dy, dz) m (B, FLU) farther from where the
+        file puts it (``body.com_offset``; model-error studies). ValueError, one line, if a
+        component is not finite or the result exceeds COM_OFFSET_MAX_M."""
+        x, y, z = self.body.com_offset
+        offset = (x + dx, y + dy, z + dz)
+        if not all(math.isfinite(x) and abs(x) <= COM_OFFSET_MAX_M for x in offset):
+            raise ValueError(f"a body CoM offset is finite and at most {COM_OFFSET_MAX_M:g} m per axis "
+                             f"(got {list(offset)!r} m)")
+        return self.replace(body=dataclasses.replace(self.body, com_offset=offset),
+                            name=f"{self.name}+com({dx:g},{dy:g},{dz:g})")
 
 
 _POSITIVE = {"g", "w_max", "tau_up", "tau_down", "tau_max", "stiffness", "rate_hz", "slip_speed",
@@ -252,6 +274,7 @@ _NON_NEGATIVE = {"disarmed_kp", "disarmed_kd", "stop_stiffness", "stop_damping",
 SIZE_MAX_M = 5.0  # every body lies within this distance of its own CoM, and every offset is shorter, m
 DENSITY_MAX = 22_590.0  # osmium, the densest element: no body is denser, kg/m^3
 AUTHORITY_MARGIN = 1.5  # an actuator must deliver this multiple of the static load it holds
+COM_OFFSET_MAX_M = 0.05  # |each component| of body.com_offset, m
 _RANGES = {"mass": (1e-3, 1e3, "kg"),  # per body
            **{d: (1e-3, SIZE_MAX_M, "m") for d in ("d1", "d2", "d3")},  # d3 = 0: thrust has no lever arm
            **{lim: (1e-3, math.pi / 2, "rad") for lim in ("limit_pitch", "limit_roll")},
@@ -259,7 +282,9 @@ _RANGES = {"mass": (1e-3, 1e3, "kg"),  # per body
            "kf": (1e-9, 10.0, "N s^2"), "kt": (1e-12, 10.0, "N m s^2"),
            # zero (off) up to a drag area of SIZE_MAX_M^2 at C_d = 1, and rotor coefficients as large as kf's bound
            "body_cd_area": (0.0, SIZE_MAX_M**2, "m^2"),
-           **{k: (0.0, 10.0, "N s^2/m") for k in ("rotor_drag", "induced_k_z")}}
+           **{k: (0.0, 10.0, "N s^2/m") for k in ("rotor_drag", "induced_k_z")},
+           # a few centimetres: the model has no CoM off the hinge line, only its gravity moment
+           "com_offset": (-COM_OFFSET_MAX_M, COM_OFFSET_MAX_M, "m")}
 
 
 def _convert(value: Any, typ: Any, key: str, src: str) -> Any:
@@ -409,6 +434,10 @@ def check_authority(af: Airframe) -> None:
 
 def parse_airframe(data: dict, source: str = "<dict>") -> Airframe:
     """Validate a parsed TOML document and build the airframe."""
+    for name in ("arm_s2", "arm_s1", "motor"):  # RigidBody's com_offset is the main body's alone
+        if isinstance(data.get(name), dict) and "com_offset" in data[name]:
+            raise AirframeError(f"{source}: unknown key '{name}.com_offset' (a CoM offset is the main "
+                                f"body's: body.com_offset)")
     af = dataclasses.replace(_build(Airframe, data, "", source), source=source)
     for name in ("body", "arm_s2", "arm_s1", "motor"):
         _check_inertia(name, getattr(af, name), source)

@@ -51,6 +51,10 @@ def _add_fly(sub) -> None:
     p.add_argument("--plant-mass-scale", type=float, default=1.0,
                    help="scale the simulated vehicle's masses (model-error study)")
     p.add_argument("--plant-inertia-scale", type=float, default=1.0)
+    for axis, way in (("x", "forward"), ("y", "left")):
+        p.add_argument(f"--plant-com-offset-{axis}", type=float, default=0.0, metavar="M",
+                       help=f"shift the simulated body's CoM {way} by M metres (|offset| <= 0.05 m; the plant "
+                            "applies its gravity moment: docs/model.md \"CoM offset\")")
     CONTROLLER_FLAGS.add_to(p)
     add_controller_flag(p, "(default: default) split and --via mavsdk: passed on to coax-autopilot")
     p.add_argument("--plot", action="store_true", help="write the flight's figures (PNG) into DIR")
@@ -80,7 +84,7 @@ def _add_fly(sub) -> None:
 class FlySetup:
     """The flight inputs ``coax-sim fly``'s options build (every mode)."""
     faults: list[Fault]
-    plant_airframe: Airframe  # the simulated vehicle, scaled by --plant-mass-scale / --plant-inertia-scale
+    plant_airframe: Airframe  # the simulated vehicle: --plant-mass-scale, --plant-inertia-scale, --plant-com-offset-*
     autopilot_airframe: Airframe
     params: ScenarioParams
     flags: ControllerConfig  # the controller flags alone
@@ -94,7 +98,8 @@ def fly_setup(args: argparse.Namespace) -> FlySetup:
     faults = fault_flags(args.fault)
     wind = wind_flags(args)
     if wind is not None and args.via == "mavsdk":
-        raise InputError("--wind, --turbulence and --gust fly in process or with --mode split --via script")
+        raise InputError("--wind (--wind-speed), --turbulence and --gust fly in process or with --mode split "
+                         "--via script")
     if args.push is not None and args.mode == "split":
         raise InputError("--push flies in process only (it flies the seed twice, with and without the push): "
                          "drop --mode split")
@@ -103,14 +108,20 @@ def fly_setup(args: argparse.Namespace) -> FlySetup:
         plant_af_scaled = plant_af.scaled(args.plant_mass_scale, args.plant_inertia_scale)
     else:
         plant_af_scaled = plant_af
+    com = (args.plant_com_offset_x, args.plant_com_offset_y)
+    if com != (0.0, 0.0):
+        try:
+            plant_af_scaled = plant_af_scaled.com_shifted(*com)
+        except ValueError as e:
+            raise InputError(f"--plant-com-offset-x/-y {com[0]:g},{com[1]:g}: {e}") from None
     ap_af = load_airframe(args.autopilot_airframe) if args.autopilot_airframe else plant_af
     params = SCENARIO_FLAGS.build(args)
     flags = CONTROLLER_FLAGS.build(args)
     ctl = preset(args.controller or "default", flags)
     push = parse_push(args.push, push_start_s(args.scenario, params, ap_af)) if args.push is not None else None
     if args.mode == "split" and plant_af_scaled is not plant_af:
-        raise ValueError("--plant-mass-scale/--plant-inertia-scale: give the simulator an --airframe file "
-                         "in split mode")
+        raise ValueError("--plant-mass-scale/--plant-inertia-scale/--plant-com-offset-x/-y: give the simulator an "
+                         "--airframe file in split mode")
     if args.via == "mavsdk" and args.mode != "split":
         raise ValueError("--via mavsdk needs --mode split (MAVSDK talks to the autopilot process)")
     if args.via == "mavsdk" and flags != ControllerConfig():

@@ -3,14 +3,16 @@
 Without a subcommand (or with ``serve``) it runs the simulator: it listens on TCP
 4560+instance for one autopilot speaking PX4's simulator protocol (docs/protocol.md), in
 lockstep. ``open-loop`` integrates the plant under an input table. ``--fault`` schedules
-failures in sim time (``add_fault_flag``, shared with ``coax-sim fly`` and ``run``); ``--wind``,
-``--turbulence`` and ``--gust`` set the air (``add_wind_flags``, shared the same way).
+failures in sim time (``add_fault_flag``, shared with ``coax-sim fly`` and ``run``); ``--wind``
+(or ``--wind-speed`` / ``--wind-dir``), ``--turbulence`` and ``--gust`` set the air
+(``add_wind_flags``, shared the same way).
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
 import logging
+import math
 import signal
 import sys
 from collections.abc import Sequence
@@ -26,7 +28,7 @@ from sitl.fault_schedule import Fault, parse_faults
 from sitl.open_loop import OUTPUT_COLUMNS, open_loop
 from sitl.plant import PlantOptions
 from sitl.step_limit import check_step
-from sitl.wind import W20_KNOTS, Turbulence, WindConfig, parse_gust, parse_wind
+from sitl.wind import W20_KNOTS, SteadyWind, Turbulence, WindConfig, parse_gust, parse_wind
 
 if TYPE_CHECKING:
     from sitl.core import SimulatorCore
@@ -72,12 +74,17 @@ def fault_argv(faults: Sequence[Fault]) -> list[str]:
 
 
 def add_wind_flags(parser: argparse.ArgumentParser, note: str = "") -> None:
-    """``--wind N,E,D``, ``--turbulence SEVERITY``, ``--gust T,DUR,N,E,D`` (repeatable), then ``note``
-    in the first's help (docs/model.md "Wind")."""
+    """``--wind N,E,D`` or ``--wind-speed S`` [``--wind-dir DEG``], ``--turbulence SEVERITY``,
+    ``--gust T,DUR,N,E,D`` (repeatable), then ``note`` in the first's help (docs/model.md "Wind")."""
     parser.add_argument("--wind", metavar="N,E,D",
                         help="steady wind: the air's velocity, m/s NED (PX4 SIH's convention: 5,0,0 is air moving "
                              "north, pushing the vehicle north; a negative first value: --wind=-5,0,0)"
                              + (f". {note}" if note else ""))
+    parser.add_argument("--wind-speed", type=float, metavar="M/S",
+                        help="steady horizontal wind by speed, m/s (ArduPilot's SIM_WIND_SPD; instead of --wind)")
+    parser.add_argument("--wind-dir", type=float, metavar="DEG",
+                        help="the direction --wind-speed's wind comes FROM, deg clockwise from north (ArduPilot's "
+                             "SIM_WIND_DIR; default 0: from the north, air moving south)")
     parser.add_argument("--turbulence", choices=tuple(W20_KNOTS),
                         help="Dryden turbulence, MIL-F-8785C low altitude: W20 = 15 / 30 / 45 kt")
     parser.add_argument("--gust", action="append", default=[], metavar="T,DUR,N,E,D",
@@ -88,15 +95,37 @@ def add_wind_flags(parser: argparse.ArgumentParser, note: str = "") -> None:
 def wind_flags(args: argparse.Namespace) -> WindConfig | None:
     """The air the wind flags ask for (None: none given, still air); InputError (one line naming
     the flag and its value) for a bad one."""
-    if args.wind is None and args.turbulence is None and not args.gust:
+    if args.wind_dir is not None and args.wind_speed is None:
+        raise InputError("--wind-dir needs --wind-speed (the direction of which wind)")
+    if args.wind is not None and args.wind_speed is not None:
+        raise InputError("--wind and --wind-speed both set the steady wind: give one")
+    if args.wind is None and args.wind_speed is None and args.wind_dir is None and args.turbulence is None \
+            and not args.gust:
         return None
     try:
-        steady = parse_wind(args.wind) if args.wind is not None else WindConfig().steady
+        steady = (parse_wind(args.wind) if args.wind is not None else
+                  _speed_dir_wind(args.wind_speed, args.wind_dir) if args.wind_speed is not None else
+                  WindConfig().steady)
         gusts = tuple(parse_gust(g) for g in args.gust)
     except ValueError as e:
         raise InputError(str(e)) from None
     turbulence = Turbulence(args.turbulence) if args.turbulence is not None else None
     return WindConfig(steady=steady, turbulence=turbulence, gusts=gusts)
+
+
+def _speed_dir_wind(speed: float, direction: float | None) -> SteadyWind:
+    """ArduPilot's SIM_WIND_SPD / SIM_WIND_DIR: ``speed`` m/s from ``direction`` deg clockwise
+    from north, i.e. the air's NED velocity (-S cos DIR, -S sin DIR, 0); ValueError naming the flag."""
+    if not (math.isfinite(speed) and speed >= 0.0):
+        raise ValueError(f"--wind-speed {speed!r}: must be finite and >= 0 m/s")
+    deg = 0.0 if direction is None else direction
+    if not math.isfinite(deg):
+        raise ValueError(f"--wind-dir {deg!r}: must be finite (deg clockwise from north)")
+    a = math.radians(deg)
+    try:
+        return SteadyWind((-speed * math.cos(a), -speed * math.sin(a), 0.0))
+    except ValueError as e:
+        raise ValueError(f"--wind-speed {speed!r}: {e}") from None
 
 
 def wind_argv(wind: WindConfig | None) -> list[str]:

@@ -31,6 +31,12 @@ v_a = v - ``Plant.air_velocity_w`` (m/s, W z-up; still air by default, held over
 like the command): the body drag at the body CoM, and the rotor drag (H-force) and the
 induced-velocity thrust change at the rotor hub, through the hub's Jacobian (so they load the
 hinges). With every coefficient zero the kernel takes the very same path as without them.
+
+A CoM offset of the main body (the airframe's ``body.com_offset`` delta, m in B; docs/model.md
+"CoM offset") adds the gravity moment of the body's weight at delta, delta x R' (0, 0, -m_body g),
+to the body-rate forces. Only that moment: the generated model has every CoM on the hinge line,
+so the offset's inertial coupling (m delta x a, under 20 % of the gravity term for 5 mm and
+accelerations below 2 m/s^2) is neglected. A zero offset takes the very same path as before.
 """
 from __future__ import annotations
 
@@ -39,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coax_model._generated import PARAM_NAMES
+from coax_model.aero import HUB, N_COEF, aero_coefficients, aero_forces_into
 from coax_model.airframe import Airframe
 from coax_model.dynamics import (
     qv_accelerations_into,
@@ -73,11 +80,11 @@ _POS, _QUAT, _HINGE, _NU, _VEL, _OMEGA, _HINGE_RATE, _ROTOR, N_Z = 0, 3, 7, 9, 9
 # Layout of the packed configuration vector passed to the compiled kernel.
 (_IDEAL, _TAU_UP, _TAU_DOWN, _W_MAX, _TAU_MAX, _LIM_P, _LIM_R, _K_STOP, _C_STOP,
  _GROUND, _K_G, _C_G, _MU, _V_EPS, _REACH, _CRASH_SPEED, _LOCK_P, _LOCK_R) = range(18)
-# 3 slots each: the external force [F_x, F_y, F_z] (N, W), the air's velocity (m/s, W), the body
-# drag 1/2 rho C_dA per body axis (kg/m); then the rotor coefficients k_d, k_z (N s^2/m) and the
-# hub's height above the roll hinge along the motor z axis (m)
-_FORCE, _AIR, _DRAG, _K_D, _K_Z, _HUB = 18, 21, 24, 27, 28, 29
-_N_CFG = _HUB + 1
+# 3 slots each: the external force [F_x, F_y, F_z] (N, W), the air's velocity (m/s, W); the
+# body's CoM offset (3, m, B) and its weight m_body g (N); 1 if any aerodynamic coefficient is
+# non-zero, then coax_model.aero's coefficient vector
+_FORCE, _AIR, _COM, _WEIGHT, _AERO_ON, _AERO = 18, 21, 24, 27, 28, 29
+_N_CFG = _AERO + N_COEF
 _D2, _D3 = PARAM_NAMES.index("d2"), PARAM_NAMES.index("d3")
 
 # Contact parts (the codes the kernel records) and their names in Crash.part.
@@ -211,51 +218,26 @@ def _contact(Z, R, p, cfg, table, Q, info, record, ws):
 
 
 @jit
-def _aero(Z, R, u, p, cfg, Q):
-    """Aerodynamic generalized forces (RotorPy's multirotor model, docs/model.md "Aerodynamics").
-
-    Body drag F = -1/2 rho C_dA |v_a| v_a per B axis at the body CoM, v_a = v_B - R' v_air; on
-    the two rotors (one hub, the disc centre: ``_HUB`` along the motor z axis n from the roll
-    hinge) F = -(|w1| + |w2|) (k_d v_t + k_z v_n n), v_n = v_h . n and v_t = v_h - v_n n the
-    hub's airspeed v_h normal to and in the disc plane: the H-force and the thrust lost climbing
-    into the air. The hub's velocity comes from its whole Jacobian J = [I, -[l]x, dl_p, dl_r]
-    and so does the generalized force J' F (in still air its power -F . v_h is never positive)."""
+def _aero(Z, R, u, cfg, Q):
+    """The aerodynamic generalized force (coax_model.aero) on the airspeed v_B - R' v_air."""
     ax = R[0, 0] * cfg[_AIR] + R[1, 0] * cfg[_AIR + 1] + R[2, 0] * cfg[_AIR + 2]
     ay = R[0, 1] * cfg[_AIR] + R[1, 1] * cfg[_AIR + 1] + R[2, 1] * cfg[_AIR + 2]
     az = R[0, 2] * cfg[_AIR] + R[1, 2] * cfg[_AIR + 1] + R[2, 2] * cfg[_AIR + 2]
-    vx, vy, vz = Z[_VEL] - ax, Z[_VEL + 1] - ay, Z[_VEL + 2] - az  # the body CoM's airspeed, B
-    speed = np.sqrt(vx * vx + vy * vy + vz * vz)
-    Q[0] -= cfg[_DRAG] * speed * vx
-    Q[1] -= cfg[_DRAG + 1] * speed * vy
-    Q[2] -= cfg[_DRAG + 2] * speed * vz
-    w = abs(u[2]) + abs(u[3])
-    kd, kz = cfg[_K_D] * w, cfg[_K_Z] * w
-    if kd == 0.0 and kz == 0.0:
-        return
-    cp, sp = np.cos(Z[_HINGE]), np.sin(Z[_HINGE])
-    cr, sr = np.cos(Z[_HINGE + 1]), np.sin(Z[_HINGE + 1])
-    d2, d3, h = p[_D2], p[_D3], cfg[_HUB]
-    nx, ny, nz = sp * cr, -sr, cp * cr  # the motor z axis (disc normal) in B
-    ex, ey, ez = h * nx, h * ny, h * nz  # the hub from the roll hinge
-    lx, ly, lz = sp * d2 + ex, ey, d3 + cp * d2 + ez  # ... from the body CoM
-    # dl/dtheta_p = e_y x (l - a3) = (lz - d3, 0, -lx); dl/dtheta_r = (cp, 0, -sp) x (e)
-    rx, ry, rz = sp * ey, -sp * ex - cp * ez, cp * ey
-    w0, w1, w2 = Z[_OMEGA], Z[_OMEGA + 1], Z[_OMEGA + 2]
-    tp, tr = Z[_HINGE_RATE], Z[_HINGE_RATE + 1]
-    hx = vx + w1 * lz - w2 * ly + (lz - d3) * tp + rx * tr
-    hy = vy + w2 * lx - w0 * lz + ry * tr
-    hz = vz + w0 * ly - w1 * lx - lx * tp + rz * tr
-    vn = hx * nx + hy * ny + hz * nz
-    c = (kd - kz) * vn  # F = -kd h + (kd - kz) vn n
-    fx, fy, fz = -kd * hx + c * nx, -kd * hy + c * ny, -kd * hz + c * nz
-    Q[0] += fx
-    Q[1] += fy
-    Q[2] += fz
-    Q[3] += ly * fz - lz * fy
-    Q[4] += lz * fx - lx * fz
-    Q[5] += lx * fy - ly * fx
-    Q[6] += (lz - d3) * fx - lx * fz
-    Q[7] += rx * fx + ry * fy + rz * fz
+    aero_forces_into(Z[_VEL] - ax, Z[_VEL + 1] - ay, Z[_VEL + 2] - az, Z[_OMEGA:_OMEGA + 3],
+                     Z[_HINGE:_HINGE + 2], Z[_HINGE_RATE:_HINGE_RATE + 2], abs(u[2]) + abs(u[3]),
+                     cfg[_AERO:_AERO + N_COEF], Q)
+
+
+@jit
+def _com_moment(R, cfg, Q):
+    """The gravity moment of the body's weight at its CoM offset delta: delta x F_B, F_B =
+    R' (0, 0, -m_body g) = -m_body g (R's last row), on the body rates (module doc)."""
+    dx, dy, dz = cfg[_COM], cfg[_COM + 1], cfg[_COM + 2]
+    w = cfg[_WEIGHT]
+    fx, fy, fz = -w * R[2, 0], -w * R[2, 1], -w * R[2, 2]
+    Q[3] += dy * fz - dz * fy
+    Q[4] += dz * fx - dx * fz
+    Q[5] += dx * fy - dy * fx
 
 
 _N_WS = 106  # kernel scratch: u 4, Q 8, h 8, M 64, zup 4, contact 9, R 9 (_rhs's layout)
@@ -289,9 +271,10 @@ def _rhs(Z, cmd, p, cfg, contacts, dZ, ws, info, record):
     if fx != 0.0 or fy != 0.0 or fz != 0.0:  # the external force at the body CoM: R' F on v_B
         for i in range(3):
             Q[i] += R[0, i] * fx + R[1, i] * fy + R[2, i] * fz
-    if (cfg[_DRAG] != 0.0 or cfg[_DRAG + 1] != 0.0 or cfg[_DRAG + 2] != 0.0 or cfg[_K_D] != 0.0
-            or cfg[_K_Z] != 0.0):
-        _aero(Z, R, u, p, cfg, Q)
+    if cfg[_AERO_ON] > 0.5:
+        _aero(Z, R, u, cfg, Q)
+    if cfg[_COM] != 0.0 or cfg[_COM + 1] != 0.0 or cfg[_COM + 2] != 0.0:
+        _com_moment(R, cfg, Q)
     if cfg[_GROUND] > 0.5:
         _contact(Z, R, p, cfg, contacts, Q, info, record, ws[88:97])
     if cfg[_LOCK_P] > 0.5 or cfg[_LOCK_R] > 0.5:
@@ -475,9 +458,11 @@ class Plant:
             s.limit_pitch, s.limit_roll, s.stop_stiffness, s.stop_damping,
             float(options.ground), c.stiffness, c.damping, c.friction, c.slip_speed, reach,
             c.crash_speed]
-        a = airframe.aero
-        cfg[_DRAG:_DRAG + 3] = 0.5 * airframe.environment.air_density * np.asarray(a.body_cd_area)
-        cfg[[_K_D, _K_Z, _HUB]] = [a.rotor_drag, a.induced_k_z, geo.d1 + c.rotor_height]
+        coef = aero_coefficients(airframe)
+        cfg[_AERO:_AERO + N_COEF] = coef
+        cfg[_AERO_ON] = float(bool(np.any(coef[:HUB])))
+        cfg[_COM:_COM + 3] = airframe.body.com_offset
+        cfg[_WEIGHT] = airframe.body.mass * airframe.environment.g
         self._cfg = cfg
         self._z = np.zeros(N_Z)
         self._x = np.zeros(N_X)  # the Euler view, written by the kernel

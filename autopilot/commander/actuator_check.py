@@ -4,7 +4,8 @@ the vehicle's response against the model (docs/failures.md#actuator-failure-dete
 Every armed controller step the check takes the state estimate (q, qd: paper frame W z-up, as
 ``FlightStack.q``, ``qd``) and the command [tau_p, tau_r, w1, w2] (N m, N m, rad/s) that acted
 over the last period. The model (``coax_model.dynamics``: the rigid four-body equations, the
-rotor speeds through the airframe's first-order lag, saturation at w_max and tau_max) predicts
+rotor speeds through the airframe's first-order lag, saturation at w_max and tau_max; the
+airframe's aerodynamics at the estimated velocity in still air, ``coax_model.aero``) predicts
 the accelerations that command gives; the estimate shows those that happened (the body's from
 its rates, the hinges' from the encoder angles through the hinge observer). Their difference
 times the mass matrix, averaged over a triangular window (two moving averages of WINDOW_S), is
@@ -37,6 +38,7 @@ from typing import Literal
 import numpy as np
 
 from autopilot.parameters import param
+from coax_model.aero import N_SCRATCH, aero_coefficients, aero_forces_q_into
 from coax_model.airframe import Airframe
 from coax_model.dynamics import N_Q, accelerations_into, hover_input, input_forces, mass_matrix
 from coax_model.jit import all_finite, jit
@@ -49,7 +51,8 @@ DOMINANCE = 2.0  # a rotor is suspected while its deficit is at least this multi
 STILL_SPAN_S, SERVO_STILL_RAD = 0.12, 0.008  # a failed hinge that moved less than this (rad) over this long is "stuck"
 ROTORS = ("upper", "lower")  # SYSTEM_MOTOR instance 1, 2
 HINGES = ("pitch", "roll")  # SYSTEM_SERVO instance 1, 2
-Z, PSI, HINGE = 2, 5, 6  # rows of q: height, yaw, the first hinge
+Z, PHI, PSI, HINGE = 2, 3, 5, 6  # rows of q: height, roll, yaw, the first hinge
+STILL_AIR = np.zeros(3)
 
 Kind = Literal["motor", "servo"]
 
@@ -69,7 +72,7 @@ class ActuatorCheckConfig:
                                   "of a rotor's hover w^2 (a rotor off: about 1)", group=FAILURE_DETECTOR)
     motor_timeout_ms: int = param("FD_ACT_MOT_TOUT", 100, 10, 10000, "ms",
                                   "a rotor residual held this long is a motor failure", group=FAILURE_DETECTOR)
-    servo_residual: float = param("FD_ACT_SRV_RES", 6.0, 1.0, 1000.0, "rad/s^2",
+    servo_residual: float = param("FD_ACT_SRV_RES", 8.0, 1.0, 1000.0, "rad/s^2",
                                   "servo failure residual: the torque the hinge did not get, over its inertia",
                                   group=FAILURE_DETECTOR)
     servo_timeout_ms: int = param("FD_ACT_SRV_TOUT", 60, 10, 10000, "ms",
@@ -121,7 +124,9 @@ class ActuatorCheck:
         self._pred = np.zeros((2, nq))  # the model's accelerations over the last two periods
         self._rings, self._sums = np.zeros((2, n, nq)), np.zeros((2, nq))  # the two moving averages
         self._counters = np.zeros(5, dtype=np.int64)  # estimates seen, then (next slot, filled) per average
-        self._scratch = (np.empty((nq, nq)), np.empty((nq, nq)), np.empty(nq), np.empty(nq), np.empty(nq))
+        self._scratch = (np.empty((nq, nq)), np.empty((nq, nq)), np.empty(nq), np.empty(nq), np.empty(nq),
+                         np.empty(N_SCRATCH))
+        self._aero = aero_coefficients(airframe)
         self._u = np.empty(4)  # the command as applied over the last period
         self._result = np.empty(4)  # servo deficits (rad/s^2), rotor deficits (rad^2/s^2)
         self.reset()
@@ -164,8 +169,8 @@ class ActuatorCheck:
         if not (measured and self.config.enabled and not self._failed and q[Z] > self._airborne_z):
             self._restart()
             return []
-        if not _residual_step(q, qd, self._u, self.dt, self._p, self._qs, self._qds, self._pred, self._rings,
-                              self._sums, self._counters, *self._scratch, self._result):
+        if not _residual_step(q, qd, self._u, self.dt, self._p, self._aero, self._qs, self._qds, self._pred,
+                              self._rings, self._sums, self._counters, *self._scratch, self._result):
             return []
         new = self._judge(t, q)
         self._failed += new
@@ -218,7 +223,8 @@ class ActuatorCheck:
 
 
 @jit
-def _residual_step(q, qd, u, dt, p, qs, qds, pred, rings, sums, counters, M, M_solve, h, Q, force, result):
+def _residual_step(q, qd, u, dt, p, aero_c, qs, qds, pred, rings, sums, counters, M, M_solve, h, Q, force,
+                   aero_ws, result):
     """One step of the residual; True when ``result`` holds the window's: the servo deficits
     (rad/s^2: the hinge torque not delivered over the hinge's inertia) and the rotor deficits
     (rad^2/s^2: the squared speed each rotor did not deliver).
@@ -244,6 +250,7 @@ def _residual_step(q, qd, u, dt, p, qs, qds, pred, rings, sums, counters, M, M_s
         return False
     pred[0, :] = pred[1, :]
     input_forces(qs[1], u, p, Q)
+    aero_forces_q_into(qs[1], qds[1], abs(u[2]) + abs(u[3]), STILL_AIR, aero_c, aero_ws, Q)
     accelerations_into(qs[1], qds[1], Q, p, M_solve, h, pred[1])
     if counters[0] < 3:
         return False

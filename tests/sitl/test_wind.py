@@ -140,6 +140,48 @@ def test_bad_wind_flags_are_one_line_and_exit_2(argv, says, capsys):
     assert err.count("\n") == 1 and says in err, err
 
 
+@pytest.mark.parametrize(("argv", "says"), [
+    (["--wind-dir", "90"], "--wind-dir needs --wind-speed"),
+    (["--wind=1,0,0", "--wind-speed", "3"], "--wind and --wind-speed both set the steady wind"),
+    (["--wind-speed=-1"], "--wind-speed -1.0: must be finite and >= 0"),
+    (["--wind-speed", "nan"], "--wind-speed nan: must be finite"),
+    (["--wind-speed", "3", "--wind-dir", "inf"], "--wind-dir inf: must be finite"),
+    (["--wind-speed", "50"], "within +-40"),
+])
+def test_bad_wind_speed_and_direction_are_one_line_and_exit_2(argv, says, capsys):
+    """coax-sitl serve, coax-sim fly and coax-sim run (before any process starts)."""
+    from coax_sim.cli import main as sim_main
+    for run in (lambda: sitl_main(["serve", "--instance", "97", *argv]), lambda: sim_main(["fly", "hover", *argv]),
+                lambda: sim_main(["run", "--instance", "97", *argv])):
+        assert run() == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and says in err, err
+
+
+@pytest.mark.parametrize(("speed", "direction", "ned"), [
+    ("5", None, (-5.0, 0.0, 0.0)),  # from the north (the default): air moving south
+    ("5", "90", (0.0, -5.0, 0.0)),  # from the east: moving west
+    ("4", "225", (2.0 * 2**0.5, 2.0 * 2**0.5, 0.0)),  # from the south-west: moving north-east
+    ("0", "30", (0.0, 0.0, 0.0)),
+])
+def test_wind_speed_and_direction_are_ardupilots_sim_wind_spd_and_dir(speed, direction, ned):
+    """DIR is where the wind comes FROM, clockwise from north: the air's NED velocity is
+    (-S cos DIR, -S sin DIR, 0). The serve core flies it, and wind_argv hands it on as --wind
+    (split mode, coax-sim run)."""
+    import argparse
+
+    from sitl.cli import add_wind_flags, build_core, build_parser, wind_flags
+    argv = ["--wind-speed", speed, *(["--wind-dir", direction] if direction else [])]
+    p = argparse.ArgumentParser()
+    add_wind_flags(p)
+    cfg = wind_flags(p.parse_args(argv))
+    assert cfg is not None
+    np.testing.assert_allclose(cfg.steady.ned_mps, ned, atol=1e-12)
+    assert wind_flags(p.parse_args(wind_argv(cfg))) == cfg
+    core = build_core(AF, build_parser().parse_args(["serve", *argv]), [])
+    assert core.wind == cfg
+
+
 def test_parsers_read_ned():
     assert parse_wind("5,0,0").ned_mps == (5.0, 0.0, 0.0)
     assert parse_gust("10,2,0,4,0") == Gust(10.0, 2.0, (0.0, 4.0, 0.0))

@@ -21,12 +21,12 @@ from coax_model.jit import jit
 
 
 @jit
-def _control_step(q, qd, derivs, yaw3, ffc, servo_map, ff_on, K, n_plant, n_int, delay,
+def _control_step(q, qd, derivs, yaw3, ffc, servo_map, hub_map, ff_ws, ff_on, K, n_plant, n_int, delay,
                   integral_w, u_prev, w_rot, decay, u_min, u_max, dt, int_lim, integrate,
                   q_ref, qd_ref, u_ref, z, u):
     """One step of the law u = u_ref - K z; updates integral_w, u_prev, w_rot in place and
     returns True if any command saturated."""
-    feedforward_into(derivs, yaw3, ffc, servo_map, ff_on, q_ref, qd_ref, u_ref)
+    feedforward_into(derivs, yaw3, ffc, servo_map, hub_map, ff_on, q_ref, qd_ref, u_ref, ff_ws)
     c, s = math.cos(q[5]), math.sin(q[5])
     for i in range(8):
         z[i] = q[i] - q_ref[i]
@@ -91,7 +91,9 @@ class LqrController:
             raise ValueError("the controller rate is fixed at construction")
         self.airframe, self.config = airframe, config
         self.design: LqrDesign = design(airframe, config)
-        self._ffc, self._servo_map = feedforward_constants(airframe, self.design.A, self.design.B)
+        self._ffc, self._servo_map, self._hub_map = feedforward_constants(airframe, self.design.A,
+                                                                          self.design.B)
+        self._ff_ws = np.zeros((4, 3))
         s, r = airframe.servo, airframe.rotor
         self.u_min = np.array([-s.tau_max, -s.tau_max, 0.0, 0.0])
         self.u_max = np.array([s.tau_max, s.tau_max, r.w_max, r.w_max])
@@ -112,7 +114,8 @@ class LqrController:
         (on the ground). Returns the command (a new array)."""
         d = self.design
         self.saturated = _control_step(
-            q, qd, derivs, yaw3, self._ffc, self._servo_map, self.config.feedforward, d.K,
+            q, qd, derivs, yaw3, self._ffc, self._servo_map, self._hub_map, self._ff_ws,
+            self.config.feedforward, d.K,
             d.n_plant, d.n_int, d.delay_samples, self.integral_w, self.u_prev, self.rotor_speeds,
             self._decay, self.u_min, self.u_max, self.dt, self.config.integral_limit_m_s,
             integrate, self.q_ref, self.qd_ref, self.u_ref, self._z, self._u)

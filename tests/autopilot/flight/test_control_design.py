@@ -76,12 +76,12 @@ def test_weights_are_validated():
 def test_feedforward_is_the_accelerating_equilibrium(acc, yaw):
     """At constant acceleration the reference state and input accelerate the model exactly so."""
     A, B = linearize(P)
-    c, S = feedforward_constants(AF, A, B)
+    c, S, H = feedforward_constants(AF, A, B)
     derivs = np.zeros((5, 3))
     derivs[0] = [1.0, 2.0, 3.0]
     derivs[2] = acc
     q, qd, u = np.zeros(8), np.zeros(8), np.zeros(4)
-    feedforward_into(derivs, np.array([yaw, 0.0, 0.0]), c, S, True, q, qd, u)
+    feedforward_into(derivs, np.array([yaw, 0.0, 0.0]), c, S, H, True, q, qd, u, np.zeros((4, 3)))
     assert q[6] == 0.0 and q[7] == 0.0 and u[0] == 0.0 and u[1] == 0.0  # servos centred
     qdd = rigid_qdd(q, np.zeros(8), u, P)
     np.testing.assert_allclose(qdd[:3], acc, atol=1e-12)

@@ -51,7 +51,7 @@ def flight(tmp_path_factory):
 def test_topics_and_sample_counts(flight):
     data, _, ulog, topics = flight
     assert not ulog.file_corruption
-    assert set(topics) == set(TOPICS) - set(LIVE_ONLY)
+    assert set(topics) == set(TOPICS) - set(LIVE_ONLY) - {"coax_wind"}  # still air: no wind rows
     n = len(data.t)
     for name in PER_STEP:
         assert len(topics[name]["timestamp"]) == n, name

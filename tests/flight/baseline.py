@@ -1,7 +1,8 @@
 """The reference flights: the four scenarios, on true state and on the EKF, in one process and
 split across the two processes, seed 3 (recorded for the layout refactor, issue 11; re-recorded
 for the quaternion plant of issue 12, which changed every flight in its last bits, and for the
-controller designed for the estimate of issue 15, which changed every flight). ``record`` flies them
+controller designed for the estimate of issue 15, which changed every flight, and for the
+aerodynamic plant and feedforward of issue 16, which changed every flight). ``record`` flies them
 and returns per flight the metrics that do not depend on the wall clock and a SHA-256 of the
 flight's time series (truth, estimate, command, applied, reference): equal digests mean
 bit-identical flights.

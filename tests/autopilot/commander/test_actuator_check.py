@@ -118,15 +118,15 @@ def test_a_stuck_hinge_in_perfect_hover_is_invisible_until_the_vehicle_manoeuvre
 def test_a_stuck_rotor_is_a_failure_once_its_command_departs_from_the_stuck_speed():
     """STUCK holds the speed the rotor had: no residual while the controller asks for about that
     speed. In hover the vehicle starts to yaw and the command departs after about 6 s; on
-    the takeoff climb the rotor is named about 2 s after it stuck."""
+    the takeoff climb the rotor is named about 4.4 s after it stuck."""
     hover = flight("hover", "ekf", "motor1:stuck", seconds_after=6.5).data
     (t, failure), = detections(hover)
     assert failure.text == "motor 1 (upper) failure" and t - T_FAULT > 1.0
     first = (hover.t > T_FAULT + 0.05) & (hover.t < T_FAULT + 0.5)
     assert np.abs(hover.command[first, 2] / hover.applied[first, 2] - 1.0).max() < 0.05  # nothing to see (15 %)
-    found = detections(flight("takeoff", "truth", "motor1:stuck", t_fault=3.0, seconds_after=3.0).data)
+    found = detections(flight("takeoff", "truth", "motor1:stuck", t_fault=3.0, seconds_after=5.0).data)
     assert [f.text for _, f in found] == ["motor 1 (upper) failure"]
-    assert 1.0 < found[0][0] - 3.0 < 3.0
+    assert 1.0 < found[0][0] - 3.0 < 5.0
 
 
 def test_the_check_runs_airborne_once_per_flight_while_enabled_and_holds_fd_act_mot_tout():

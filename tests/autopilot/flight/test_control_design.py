@@ -89,6 +89,42 @@ def test_feedforward_is_the_accelerating_equilibrium(acc, yaw):
     assert q[5] == yaw
 
 
+def _plant_rates_at_the_feedforward(velocity_w, feedforward_airframe):
+    """The aerodynamic plant's nu_dot = [v_B', omega_B', hinge accelerations] at the state and
+    input the feedforward of ``feedforward_airframe`` gives for a constant velocity in still air."""
+    from sitl.plant import _NU, Plant, PlantOptions
+    A, B = linearize(P)
+    c, S, H = feedforward_constants(feedforward_airframe, A, B)
+    derivs = np.zeros((5, 3))
+    derivs[0], derivs[1] = [0.0, 0.0, 5.0], velocity_w
+    q, qd, u = np.zeros(8), np.zeros(8), np.zeros(4)
+    feedforward_into(derivs, np.array([0.3, 0.0, 0.0]), c, S, H, True, q, qd, u, np.zeros((4, 3)))
+    X = np.concatenate([q, qd, u[2:]])
+    return Plant(AF, PlantOptions(ideal_actuators=True, ground=False), X)._rates(u)[_NU:_NU + 8]
+
+
+@pytest.mark.parametrize("velocity_w", [(1.0, 0.0, 0.0), (0.0, 1.5, 0.0), (1.0, -1.0, -0.5)])
+def test_the_feedforward_carries_the_drag_and_h_force_at_constant_velocity(velocity_w):
+    """With the airframe's aerodynamics the feedforward's tilt and hinge pre-deflection hold a
+    constant velocity: the plant barely accelerates (the rest is the linearization's error at
+    hinge angles of about 4 deg); without them the hinges are thrown at tens of rad/s^2."""
+    from coax_model.airframe import Aero
+    rates = _plant_rates_at_the_feedforward(velocity_w, AF)
+    assert np.abs(rates[:3]).max() < 0.07  # m/s^2
+    assert np.abs(rates[3:6]).max() < 0.07  # rad/s^2
+    assert np.abs(rates[6:]).max() < 0.7  # rad/s^2
+    without = _plant_rates_at_the_feedforward(velocity_w, AF.replace(aero=Aero()))
+    assert np.abs(without[6:]).max() > 10.0
+
+
+def test_the_feedforward_solves_the_thrust_lost_climbing_into_the_rotor_speeds():
+    """Climbing at 1 m/s the rotors lose k_z w v_n each; the feedforward's speeds make it up exactly."""
+    from coax_model.airframe import Aero
+    assert np.abs(_plant_rates_at_the_feedforward((0.0, 0.0, 1.0), AF)).max() < 1e-9
+    without = _plant_rates_at_the_feedforward((0.0, 0.0, 1.0), AF.replace(aero=Aero()))
+    assert without[2] < -0.8  # m/s^2: 2 k_z w0 (1 m/s) / m
+
+
 @pytest.mark.parametrize("bandwidth_hz, damping", [(0.7, 1.6), (0.4, 1.0), (1.2, 0.8)])
 def test_the_bandwidth_weights_give_a_double_integrator_that_frequency_and_damping(bandwidth_hz, damping):
     """horizontal_weights against control.lqr on x'' = g tilt with the attitude weight on the tilt."""

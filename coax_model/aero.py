@@ -102,3 +102,20 @@ def aero_forces_q_into(q, qd, w_sum, air_w, c, scratch, Q):
     Q[6] += Qn[6]
     Q[7] += Qn[7]
 
+
+
+
+def hover_aero_damping(airframe: Airframe) -> np.ndarray:
+    """dQ/dnu (8, 8) of the aerodynamic force at hover in still air (hinges centred, the rotors at
+    hover speed): the damping the rigid model's linearization lacks. Exact by unit differences
+    of the rotor forces, which are linear in the hub's airspeed; the body drag has no
+    first-order term at zero velocity. At hover nu and the Euler coordinates' rates coincide."""
+    from coax_model.dynamics import hover_input
+    c, w_sum = aero_coefficients(airframe), 2.0 * float(hover_input(airframe)[2])
+    c[DRAG:DRAG + 3] = 0.0
+    D = np.zeros((8, 8))
+    for j in range(8):
+        nu = np.zeros(8)
+        nu[j] = 1.0
+        aero_forces_into(nu[0], nu[1], nu[2], nu[3:6], np.zeros(2), nu[6:8], w_sum, c, D[:, j])
+    return D

@@ -53,6 +53,7 @@ ROTORS = ("upper", "lower")  # SYSTEM_MOTOR instance 1, 2
 HINGES = ("pitch", "roll")  # SYSTEM_SERVO instance 1, 2
 Z, PHI, PSI, HINGE = 2, 3, 5, 6  # rows of q: height, roll, yaw, the first hinge
 STILL_AIR = np.zeros(3)
+VELOCITY_AIDED_S = 1.0  # the servos are judged while a GPS fix was fused this recently, s
 
 Kind = Literal["motor", "servo"]
 
@@ -152,12 +153,15 @@ class ActuatorCheck:
         self._angles: deque[tuple[float, np.ndarray]] = deque()  # (t, hinge angles) of the last STILL_SPAN_S
 
     def update(self, t: float, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray,
-               measured: bool = True) -> list[ActuatorFailure]:
+               measured: bool = True, velocity_aided: bool = True) -> list[ActuatorFailure]:
         """One armed step at sim time t (s): the estimate now and the command that acted over the
         last period. ``measured``: this step's IMU sample was delivered whole (not held: a held
         gyro shows no angular acceleration, then a jump, which no actuator explains), else the
-        window starts again and nothing is judged. Returns the failures detected at this step
-        (each once per flight)."""
+        window starts again and nothing is judged. ``velocity_aided``: the estimated velocity
+        is GPS-aided (a fix fused within VELOCITY_AIDED_S), else the servos are not judged (their
+        aerodynamic load, from that velocity, moves the roll hinge's residual by about 58
+        rad/s^2 per m/s of velocity error). Returns the failures detected at this step (each
+        once per flight)."""
         if self._t is not None and not 0.5 * self.dt < t - self._t < 1.5 * self.dt:
             self._w = [0.0, 0.0]  # not called for a while (disarmed): the rotors stopped
             self._restart()
@@ -172,7 +176,7 @@ class ActuatorCheck:
         if not _residual_step(q, qd, self._u, self.dt, self._p, self._aero, self._qs, self._qds, self._pred,
                               self._rings, self._sums, self._counters, *self._scratch, self._result):
             return []
-        new = self._judge(t, q)
+        new = self._judge(t, q, velocity_aided)
         self._failed += new
         return new
 
@@ -187,7 +191,7 @@ class ActuatorCheck:
             self._w[i] = w1
             u[2 + i] = math.sqrt(0.5 * (w0 * w0 + w1 * w1))
 
-    def _judge(self, t: float, q: np.ndarray) -> list[ActuatorFailure]:
+    def _judge(self, t: float, q: np.ndarray, velocity_aided: bool) -> list[ActuatorFailure]:
         """This step's suspicions (from ``_result``) and the failures whose suspicion has lasted
         its timeout."""
         c, res = self.config, self._result
@@ -199,7 +203,8 @@ class ActuatorCheck:
                                          and self._u[2 + i] > c.motor_throttle * self._rotor.w_max)
         rotor_suspected = suspected["motor", 1] or suspected["motor", 2]
         for i in range(2):
-            suspected["servo", i + 1] = abs(servos[i]) > c.servo_residual and not rotor_suspected
+            suspected["servo", i + 1] = (abs(servos[i]) > c.servo_residual and not rotor_suspected
+                                         and velocity_aided)
         for key, now in suspected.items():
             if now:
                 self._since.setdefault(key, t)

@@ -31,7 +31,7 @@ from collections.abc import Sequence
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.commander.actuator_check import ActuatorCheck
+from autopilot.commander.actuator_check import VELOCITY_AIDED_S, ActuatorCheck
 from autopilot.commander.arming import Phase
 from autopilot.commander.config import CommanderConfig
 from autopilot.commander.events import Event, Events
@@ -312,7 +312,8 @@ class Commander:
         if self.actuator_check is not None and self.armed:  # the estimate at t after the last command
             est = self.stack.estimator
             self.actuator_check.update(t, self.stack.q, self.stack.qd, self._u_prev,
-                                       measured=est is None or est.ekf.imu_fresh())
+                                       measured=est is None or est.ekf.imu_fresh(),
+                                       velocity_aided=est is None or est.ekf.since_fused("gps") <= VELOCITY_AIDED_S)
         self._u_prev = u
         if phase is not Phase.DISARMED and not self.armed:
             if self.stack.fallback is not None:

@@ -18,8 +18,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from autopilot.parameters import configured, define, param, param_tuple, param_values
+from coax_model.aero import hover_aero_damping
 from coax_model.airframe import Airframe, check_authority
-from coax_model.dynamics import hover_input
+from coax_model.dynamics import hover_input, mass_matrix_at
 from coax_model.linearize import linearize
 
 # The paper's weights (12 listed for 16 states): position, attitude, servo angles, then rates.
@@ -186,6 +187,8 @@ def design_model(airframe: Airframe, config: ControllerConfig):
     params = airframe.dynamics_params()
     u0 = hover_input(airframe)
     A, B = linearize(params, np.zeros(8), u0)
+    # the aerodynamic damping about hover (zero without [aero]): rows and columns of the rates
+    A[8:16, 8:16] += np.linalg.solve(mass_matrix_at(np.zeros(8), params), hover_aero_damping(airframe))
     tau = 0.5 * (airframe.rotor.tau_up + airframe.rotor.tau_down) if config.rotor_lag else 0.0
     dt = 1.0 / config.rate_hz
     Ad, Bd = discretize(*(actuator_model(A, B, tau) if tau > 0 else (A, B)), dt)

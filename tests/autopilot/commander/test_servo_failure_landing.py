@@ -66,7 +66,9 @@ def test_on_the_ekf_one_hinge_cannot_land_the_vehicle_it_tumbles_and_crashes_und
     crash = loop.core.plant.crash
     assert [f.instance for f in loop.vehicle.actuator_check.failed] == [instance]  # and the check named it
     assert crash is not None and crash.t - T_FAULT < 10.0
-    assert worst > 60.0 and crash.impact_speed_mps > 3.0  # past 60 deg; measured 3.8-18.5 m/s
+    # past 60 deg and into the ground under power; measured 1.3-1.6 m/s on the aerodynamic plant
+    # (the drag slows the tumble; 3.8-18.5 m/s without it)
+    assert worst > 60.0 and crash.impact_speed_mps > 1.0
     assert drift > 0.3  # measured 0.4-37 m from where it failed
 
 

@@ -9,6 +9,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.modes import Mode
+from coax_model.dynamics import hover_input
 from coax_model.frames import enu_to_ned, ned_to_geodetic
 from tests.autopilot.mavlink.linkloop import AF, LinkLoop
 from tests.autopilot.mavlink.test_link import long, upload, waypoint
@@ -200,9 +201,10 @@ def test_gps_lost_in_a_mission_descends_lands_and_disarms_within_60_s():
     injection, from 5 m). The EKF dead-reckons for EKF2_NOAID_TOUT (5 s), then the commander
     descends without a position (Descend, reported as AUTO.LAND)."""
     loop, t_inject, p_inject = gps_lost_in_a_mission()
+    t_last_fix = t_inject - loop.vehicle.stack.estimator.ekf.since_fused("gps")
     assert loop.run(10.0, until=lambda lp: lp.vehicle.mode is Mode.LAND)
     t_descend, p_descend, v_descend = loop.t, loop.pos(), np.linalg.norm(loop.core.plant.qd[:2])
-    assert 5.0 - 0.12 - 0.2 < t_descend - t_inject <= 5.0 + 0.01  # EKF2_NOAID_TOUT after the last fused fix
+    assert 5.0 < t_descend - t_last_fix <= 5.0 + 0.01  # EKF2_NOAID_TOUT after the last fused fix
     assert loop.vehicle.descending and loop.vehicle.stack.horizontal_blind
     assert texts(loop, t_inject)[-1] == (M.MAV_SEVERITY_CRITICAL, "Failsafe: no valid global position: landing")
     loop.step()
@@ -215,8 +217,12 @@ def test_gps_lost_in_a_mission_descends_lands_and_disarms_within_60_s():
     print(f"GPS lost in a mission: Descend after {t_descend - t_inject:.2f} s at {v_descend:.2f} m/s, touchdown "
           f"{t_down - t_inject:.1f} s and disarmed {loop.t - t_inject:.1f} s after the injection; {drift:.2f} m "
           f"from where the descent began, {np.linalg.norm(loop.pos()[:2] - p_inject[:2]):.2f} m from the injection")
-    # level, without horizontal control (no drag in the model), it goes on at the speed it had
-    assert drift == pytest.approx(v_descend * (t_down - t_descend), rel=0.3)
+    # level, without horizontal control, the rotors' H-force (k_d per rotor, linear in the speed)
+    # brakes the speed it had with a time constant of about m / (2 k_d w0) = 2.2 s: it coasts
+    # about v tau (1.5 m measured; 7.6 m on the drag-free plant, v times the descent's time)
+    tau = AF.total_mass / (2.0 * AF.aero.rotor_drag * float(hover_input(AF)[2]))
+    coast = t_down - t_descend
+    assert 0.8 * v_descend * tau * (1.0 - math.exp(-coast / tau)) < drift < 0.5 * v_descend * coast
 
 
 # --- battery: BAT_CAPACITY = 100 mAh drains the estimate in about 32 s of hover (11.4 A) ---------

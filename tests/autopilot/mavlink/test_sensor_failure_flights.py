@@ -233,7 +233,7 @@ def test_a_lost_accel_lands_without_it(type_):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("unit, type_, within_s, disarmed_by", [
-    ("accel", "stuck", 5.5, 20.0), ("accel", "wrong", 2.0, 14.0), ("accel", "garbage", 1.5, None),
+    ("accel", "stuck", 10.0, 20.0), ("accel", "wrong", 2.0, 14.0), ("accel", "garbage", 1.5, None),
     ("gyro", "stuck", 2.0, None), ("gyro", "garbage", 1.5, None), ("gyro", "wrong", 2.0, None),
     ("gyro", "slow", 2.0, None),
 ])

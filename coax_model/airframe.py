@@ -111,6 +111,22 @@ class Aero:
 
 
 @dataclass(frozen=True)
+class Wind:
+    """The air the simulator flies this airframe in when no wind flag is given (sitl/wind.py,
+    docs/model.md "Wind"). Optional table: still air without it. The autopilot ignores it."""
+    steady_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the air's velocity, m/s NED (--wind)
+    turbulence: str = ""  # "" (none), light, moderate or severe (--turbulence)
+
+    @property
+    def still(self) -> bool:
+        return self.steady_ned == (0.0, 0.0, 0.0) and not self.turbulence
+
+
+WIND_MAX_MPS = 40.0  # per axis, as --wind
+TURBULENCE = ("light", "moderate", "severe")  # MIL-F-8785C's severities (sitl/wind.py's W20_KNOTS)
+
+
+@dataclass(frozen=True)
 class Physics:
     rate_hz: float  # fixed integration rate, Hz
 
@@ -207,6 +223,7 @@ class Airframe:
     battery: Battery
     sensors: Sensors
     aero: Aero = Aero()
+    wind: Wind = Wind()
     source: str = "<built-in>"
 
     @property
@@ -346,7 +363,7 @@ def _build(cls: type, data: Any, prefix: str, src: str) -> Any:
 
 
 _SECTIONS = {cls.__name__: cls for cls in [
-    Environment, RigidBody, Geometry, Rotor, Servo, Contact, Aero, Physics, Battery, NoiseModel, ImuSensor,
+    Environment, RigidBody, Geometry, Rotor, Servo, Contact, Aero, Wind, Physics, Battery, NoiseModel, ImuSensor,
     BaroSensor, MagSensor, GpsSensor, ServoEncoderSensor, Sensors]}
 _TYPES = {"float": float, "int": int, "str": str, "tuple[float, float, float]": tuple[float, float, float],
           "tuple[tuple[float, float, float], ...]": tuple[tuple[float, float, float], ...]}
@@ -444,8 +461,19 @@ def parse_airframe(data: dict, source: str = "<dict>") -> Airframe:
     _check_servo(af.servo, source)
     _check_battery(af.battery, source)
     _check_sensors(af.sensors, source)
+    _check_wind(af.wind, source)
     check_authority(af)
     return af
+
+
+def _check_wind(w: Wind, src: str) -> None:
+    for i, v in enumerate(w.steady_ned):
+        if not (math.isfinite(v) and abs(v) <= WIND_MAX_MPS):
+            raise AirframeError(f"{src}: key 'wind.steady_ned[{i}]': must lie in [-{WIND_MAX_MPS:g}, "
+                                f"{WIND_MAX_MPS:g}] m/s (got {v!r})")
+    if w.turbulence not in ("", *TURBULENCE):
+        raise AirframeError(f"{src}: key 'wind.turbulence': choose from {', '.join(TURBULENCE)} or \"\" "
+                            f"(got {w.turbulence!r})")
 
 
 def load_airframe(path: str | Path | None = None) -> Airframe:

@@ -96,14 +96,14 @@ class FlySetup:
 def fly_setup(args: argparse.Namespace) -> FlySetup:
     """Check the fly options against each other and build the flight's inputs (ValueError: bad input)."""
     faults = fault_flags(args.fault)
-    wind = wind_flags(args)
+    plant_af = load_airframe(args.airframe)
+    wind = wind_flags(args, plant_af)
     if wind is not None and args.via == "mavsdk":
         raise InputError("--wind (--wind-speed), --turbulence and --gust fly in process or with --mode split "
                          "--via script")
     if args.push is not None and args.mode == "split":
         raise InputError("--push flies in process only (it flies the seed twice, with and without the push): "
                          "drop --mode split")
-    plant_af = load_airframe(args.airframe)
     if args.plant_mass_scale != 1.0 or args.plant_inertia_scale != 1.0:
         plant_af_scaled = plant_af.scaled(args.plant_mass_scale, args.plant_inertia_scale)
     else:

@@ -92,16 +92,20 @@ def add_wind_flags(parser: argparse.ArgumentParser, note: str = "") -> None:
                              "(repeatable), e.g. 10,2,0,4,0")
 
 
-def wind_flags(args: argparse.Namespace) -> WindConfig | None:
-    """The air the wind flags ask for (None: none given, still air); InputError (one line naming
-    the flag and its value) for a bad one."""
+def wind_flags(args: argparse.Namespace, airframe: Airframe | None = None) -> WindConfig | None:
+    """The air the wind flags ask for; with none given, the airframe's ``[wind]`` (None: still
+    air). InputError (one line naming the flag and its value) for a bad one."""
     if args.wind_dir is not None and args.wind_speed is None:
         raise InputError("--wind-dir needs --wind-speed (the direction of which wind)")
     if args.wind is not None and args.wind_speed is not None:
         raise InputError("--wind and --wind-speed both set the steady wind: give one")
     if args.wind is None and args.wind_speed is None and args.wind_dir is None and args.turbulence is None \
             and not args.gust:
-        return None
+        if airframe is None or airframe.wind.still:
+            return None
+        w = airframe.wind
+        return WindConfig(steady=SteadyWind(w.steady_ned),
+                          turbulence=Turbulence(w.turbulence) if w.turbulence else None)
     try:
         steady = (parse_wind(args.wind) if args.wind is not None else
                   _speed_dir_wind(args.wind_speed, args.wind_dir) if args.wind_speed is not None else
@@ -176,7 +180,7 @@ def build_core(airframe: Airframe, args: argparse.Namespace, faults: Sequence[Fa
     (``SimulatorCore.schedule``), each logged."""
     from sitl.core import SimulatorCore
 
-    wind = wind_flags(args)
+    wind = wind_flags(args, airframe)
     core = SimulatorCore(airframe, seed=args.seed, sensor_preset=args.sensor_preset, wind=wind)
     if wind is not None:
         logging.info("wind: %s", wind.settings())

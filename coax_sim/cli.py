@@ -98,9 +98,6 @@ def fly_setup(args: argparse.Namespace) -> FlySetup:
     faults = fault_flags(args.fault)
     plant_af = load_airframe(args.airframe)
     wind = wind_flags(args, plant_af)
-    if wind is not None and args.via == "mavsdk":
-        raise InputError("--wind (--wind-speed), --turbulence and --gust fly in process or with --mode split "
-                         "--via script")
     if args.push is not None and args.mode == "split":
         raise InputError("--push flies in process only (it flies the seed twice, with and without the push): "
                          "drop --mode split")
@@ -160,7 +157,7 @@ def _fly(args: argparse.Namespace) -> int:
         m, _ = fly_via_mavsdk(args.scenario, out_dir=out, params=params, instance=args.instance,
                            speed_factor=10.0 if args.speed_factor is None else args.speed_factor, seed=args.seed,
                            airframe=args.airframe, estimator=args.estimator, faults=faults,
-                           controller=args.controller)
+                           controller=args.controller, wind=setup.wind)
         print(f"done: script exit {m['script_exit_code']}; sim {m['sim_time_s']:.1f} s in {m['wall_time_s']:.1f} s "
               f"(rtf {m['rtf']:.1f}x); path error rms {m['path_rms_m'] * 1e3:.1f} mm, "
               f"max {m['path_max_m'] * 1e3:.1f} mm; "

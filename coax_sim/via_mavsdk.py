@@ -26,9 +26,10 @@ from coax_sim.metrics import estimation_metrics, tracking_metrics
 from coax_sim.runner import FlightData
 from coax_sim.scenarios import ScenarioParams
 from coax_sim.split import merge_logs
-from sitl.cli import fault_argv
+from sitl.cli import fault_argv, wind_argv
 from sitl.fault_schedule import Fault
 from sitl.truth_log import TRUTH_FILE, read_truth
+from sitl.wind import WindConfig
 
 SCRIPTS = {"takeoff": "takeoff", "hover": "hover", "helix": "helix", "square": "square",
            "offboard_helix": "offboard_helix"}
@@ -157,9 +158,10 @@ def _run_script(cmd: list[str], log_path: Path, say) -> int:
 def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = ScenarioParams(), instance: int = 0,
                    speed_factor: float = 10.0, seed: int = 0, airframe: str | None = None,
                    estimator: str = "ekf", faults: Sequence[Fault] = (), controller: str | None = None,
-                   say=print) -> tuple[dict, FlightData]:
-    """Start the pair (the simulator scheduling ``faults``, the autopilot with ``--controller
-    controller`` if given), run the scenario's gcs_script
+                   wind: WindConfig | None = None, say=print) -> tuple[dict, FlightData]:
+    """Start the pair (the simulator scheduling ``faults`` and flying in ``wind``, the autopilot
+    with ``--controller controller`` if given; in wind with FD_ACT_EN = 0, since the actuator
+    check does not know the wind: docs/failures.md), run the scenario's gcs_script
     against it, stop the pair, judge the flight
     from ground truth against the script's path, and merge the two processes' logs (tracking
     window: from SETTLE_S after the takeoff until the landing starts). Writes DIR/metrics.json
@@ -167,9 +169,15 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
     if scenario not in SCRIPTS:
         raise ValueError(f"no gcs_script for {scenario!r}; choose from {', '.join(SCRIPTS)}")
     argv = script_argv(scenario.replace("offboard_", ""), params)
+    if wind is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "params.json").write_text(json.dumps({"FD_ACT_EN": 0}) + "\n")
+        say("wind: FD_ACT_EN = 0 (the actuator check does not know the wind and would read its load on the "
+            "hinges as a servo failure)")
     wall0 = time.perf_counter()
     with Pair(out_dir, instance=instance, speed_factor=speed_factor, seed=seed, airframe=airframe,
-              estimator=estimator, params_file=out_dir / "params.json", sim_args=tuple(fault_argv(faults)),
+              estimator=estimator, params_file=out_dir / "params.json",
+              sim_args=(*fault_argv(faults), *wind_argv(wind)),
               autopilot_args=("--controller", controller) if controller else ()) as pair:
         cmd = [sys.executable, "-m", f"gcs_scripts.{SCRIPTS[scenario]}", "--url", pair.mavsdk_url, *argv]
         say(f"flying {scenario} through MAVSDK: {' '.join(cmd[2:])}")
@@ -180,13 +188,15 @@ def fly_via_mavsdk(scenario: str, *, out_dir: Path, params: ScenarioParams = Sce
     with np.load(out_dir / "autopilot.npz") as ap:
         flying = ap["t"][ap["phase"] == Phase.FLYING.value]
     tracking = (float(flying[0]) + SETTLE_S, float(flying[-1])) if len(flying) else (0.0, 0.0)
-    data = merge_logs(out_dir, tracking)
+    data = merge_logs(out_dir, tracking, wind=wind is not None)
     out = {"scenario": scenario, "mode": "split", "via": "mavsdk", "seed": seed, "estimator": estimator,
            "script_exit_code": code, "sim_time_s": float(data.t[-1]) if len(data.t) else 0.0, "wall_time_s": wall,
            "rtf": (float(data.t[-1]) if len(data.t) else 0.0) / wall,
            "path_rms_m": check.rms_m, "path_max_m": check.max_m, "time_at_altitude_s": check.at_alt_s,
            "takeoff_alt_err_m": check.alt_err_m, "held_s": check.held_s, "landed": check.landed,
            "disarmed": check.disarmed}
+    if wind is not None:
+        out["wind"] = wind.settings()
     if len(flying):
         out.update(tracking_metrics(data, af.servo.tau_max))
         out.update(estimation_metrics(data))

@@ -84,3 +84,19 @@ def test_gps_lost_in_the_mavsdk_square_mission_descends_lands_and_disarms_within
     assert t_fault < armed_t[-1] < t_fault + 60.0
     at_fault = truth.state[np.searchsorted(truth.t, t_fault), :2]
     assert np.linalg.norm(truth.state[-1, :2] - at_fault) < 5.0  # Descend: level, no position: it drifts a little
+
+
+def test_the_mavsdk_hover_in_a_crosswind_holds_and_the_merged_log_has_the_wind(tmp_path):
+    """`coax-sim fly hover --mode split --via mavsdk --wind 0,3,0`: the simulator flies the wind,
+    the vehicle (its actuator check off: FD_ACT_EN 0, stored before the start, since the check
+    does not know the wind) holds and lands, and the merged flight has the wind rows."""
+    from autopilot.logger.flight_ulog import read_flight
+    from coax_sim.via_mavsdk import fly_via_mavsdk
+    from sitl.wind import SteadyWind, WindConfig
+
+    m, data = fly_via_mavsdk("hover", out_dir=tmp_path, instance=31, estimator="ekf",
+                             wind=WindConfig(steady=SteadyWind((0.0, 3.0, 0.0))), say=lambda *_: None)
+    assert m["script_exit_code"] == 0 and m["landed"] and m["disarmed"]
+    assert m["path_max_m"] < 1.5  # within the EKF hover's goal radius
+    np.testing.assert_allclose(data.wind[-1], [3.0, 0.0, 0.0])  # W z-up: air moving east
+    assert read_flight(tmp_path / "flight.ulg").wind.shape[0] == data.wind.shape[0]

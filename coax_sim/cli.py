@@ -237,6 +237,7 @@ def _run(args: argparse.Namespace) -> int:
     from coax_sim.launcher import Pair
 
     faults = fault_flags(args.fault)
+    wind = wind_flags(args, load_airframe(args.airframe))
     sim_args = (*fault_argv(faults), *wind_argv(wind_flags(args)))
     autopilot_args: tuple[str, ...] = ()  # the flags passed on to coax-autopilot
     if args.allow_sysid is not None:  # checked here: a bad LIST stops before any process starts
@@ -258,6 +259,9 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  QGroundControl: automatic on {pair.gcs_url}")
         print(f"  MAVSDK:         {pair.mavsdk_url}")
         print(f"  MAVProxy:       mavproxy.py --master={pair.mavproxy_master}")
+        if wind is not None:
+            print("  wind: set FD_ACT_EN 0 before flying (the actuator check does not know the wind and reads "
+                  "its load on the hinges as a servo failure: docs/failures.md)")
         print("Ctrl-C stops both processes.", flush=True)
         while pair.alive() and not stop:
             time.sleep(0.2)

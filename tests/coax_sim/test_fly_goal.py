@@ -32,7 +32,7 @@ def test_a_flight_that_misses_its_goal_exits_1_and_says_which(tmp_path, capsys):
     m = json.loads((out / "metrics.json").read_text())
     assert code == 1 and not m["goal_reached"] and m["goal_failures"] == ["hold"]
     assert m["goal_error_m"] == pytest.approx(0.76, abs=0.02) and m["landed_and_disarmed"]
-    assert "coax-sim: hover did not reach its goal: hold: error 0.759 m > 0.25 m" in captured.err
+    assert "coax-sim: hover did not reach its goal: hold: error 0.749 m > 0.25 m" in captured.err
     assert captured.err.count("\n") == 1
 
 

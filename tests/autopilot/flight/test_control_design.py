@@ -154,5 +154,5 @@ def test_the_paper_preset_is_the_earlier_design_and_the_default_is_calmer():
         s = np.log(closed_loop_eigenvalues(design(AF, cfg), 0).astype(complex)) * cfg.rate_hz
         return sorted(abs(x) / (2 * np.pi) for x in s if abs(x) < 2 * np.pi * 1.2 and -x.real / abs(x) < 0.6
                       and x.imag > 0 and abs(x) > 2 * np.pi * 0.3)
-    assert [round(f, 2) for f in swinging_below_1_2_hz(paper)] == [0.78, 0.82]  # the 1 Hz wobble's modes
+    assert [round(f, 2) for f in swinging_below_1_2_hz(paper)] == [0.79, 0.82]  # the 1 Hz wobble (0.78 drag-free)
     assert swinging_below_1_2_hz(preset("default")) == []

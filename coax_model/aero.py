@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from coax_model.airframe import Airframe
+from coax_model.dynamics import hover_input
 from coax_model.jit import jit
 from coax_model.kinematics import euler_rate_matrix_into, rotation_zyx_into
 
@@ -103,6 +104,9 @@ def aero_forces_q_into(q, qd, w_sum, air_w, c, scratch, Q):
     Q[7] += Qn[7]
 
 
+def has_aero(c: np.ndarray) -> bool:
+    """Any aerodynamic coefficient of ``aero_coefficients``'s vector non-zero."""
+    return bool(np.any(c[:HUB]))
 
 
 def hover_aero_damping(airframe: Airframe) -> np.ndarray:
@@ -110,7 +114,6 @@ def hover_aero_damping(airframe: Airframe) -> np.ndarray:
     hover speed): the damping the rigid model's linearization lacks. Exact by unit differences
     of the rotor forces, which are linear in the hub's airspeed; the body drag has no
     first-order term at zero velocity. At hover nu and the Euler coordinates' rates coincide."""
-    from coax_model.dynamics import hover_input
     c, w_sum = aero_coefficients(airframe), 2.0 * float(hover_input(airframe)[2])
     c[DRAG:DRAG + 3] = 0.0
     D = np.zeros((8, 8))

@@ -123,7 +123,7 @@ class Wind:
 
 
 WIND_MAX_MPS = 40.0  # per axis, as --wind
-TURBULENCE = ("light", "moderate", "severe")  # MIL-F-8785C's severities (sitl/wind.py's W20_KNOTS)
+TURBULENCE = ("light", "moderate", "severe")  # MIL-F-8785C's severities (sitl/wind.py gives each its W20)
 
 
 @dataclass(frozen=True)

@@ -237,8 +237,8 @@ def _run(args: argparse.Namespace) -> int:
     from coax_sim.launcher import Pair
 
     faults = fault_flags(args.fault)
-    wind = wind_flags(args, load_airframe(args.airframe))
-    sim_args = (*fault_argv(faults), *wind_argv(wind_flags(args)))
+    wind = wind_flags(args, load_airframe(args.airframe))  # the flags' or the airframe file's
+    sim_args = (*fault_argv(faults), *wind_argv(wind))
     autopilot_args: tuple[str, ...] = ()  # the flags passed on to coax-autopilot
     if args.allow_sysid is not None:  # checked here: a bad LIST stops before any process starts
         autopilot_args = ("--allow-sysid", ",".join(map(str, sorted(parse_sysids(args.allow_sysid)))))

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coax_model._generated import PARAM_NAMES
-from coax_model.aero import HUB, N_COEF, aero_coefficients, aero_forces_into
+from coax_model.aero import N_COEF, aero_coefficients, aero_forces_into, has_aero
 from coax_model.airframe import Airframe
 from coax_model.dynamics import (
     qv_accelerations_into,
@@ -460,7 +460,7 @@ class Plant:
             c.crash_speed]
         coef = aero_coefficients(airframe)
         cfg[_AERO:_AERO + N_COEF] = coef
-        cfg[_AERO_ON] = float(bool(np.any(coef[:HUB])))
+        cfg[_AERO_ON] = float(has_aero(coef))
         cfg[_COM:_COM + 3] = airframe.body.com_offset
         cfg[_WEIGHT] = airframe.body.mass * airframe.environment.g
         self._cfg = cfg

@@ -18,11 +18,12 @@ from typing import Any
 import numpy as np
 from scipy.linalg import block_diag, expm, solve_continuous_lyapunov
 
+from coax_model.airframe import TURBULENCE
 from coax_model.frames import ned_to_enu
 
 FT, KNOT = 0.3048, 1852.0 / 3600.0  # m, m/s
 MAX_WIND_MPS = 40.0  # a steady wind or gust peak above this (per axis) is refused
-W20_KNOTS = {"light": 15.0, "moderate": 30.0, "severe": 45.0}  # MIL-F-8785C wind at 20 ft
+W20_KNOTS = dict(zip(TURBULENCE, (15.0, 30.0, 45.0), strict=True))  # MIL-F-8785C wind at 20 ft, per severity
 DRYDEN_H_MIN_FT, DRYDEN_H_MAX_FT = 10.0, 1000.0  # the low-altitude model's range (clamped)
 DRYDEN_V_MIN_MPS = 1.0  # the frozen-turbulence speed's floor (RotorPy flies its filters at 1 m/s)
 

@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from coax_model.aero import DRAG, K_D, K_Z, aero_coefficients, has_aero
 from coax_model.airframe import Airframe
 from coax_model.dynamics import mass_matrix_at
 from coax_model.jit import jit
@@ -142,7 +143,7 @@ def feedforward_constants(airframe: Airframe, A: np.ndarray,
     from psi_dd = B[13, 2] dw1 about hover, i.e. J psi_dd = kt (w1^2 - w2^2). hub_map (6, 2):
     the changes of [phi, theta, theta_p, theta_r, tau_p, tau_r] that cancel, in rows v_x', v_y'
     and those four, a force (x, y; body axes, N) at the rotor hub, whose generalized force at
-    hover is J' F (sitl/plant.py ``_aero``'s Jacobian with the hinges centred) and whose
+    hover is J' F (``coax_model.aero``'s Jacobian with the hinges centred) and whose
     accelerations are M^-1 J' F: the steady tilt and hinge angles that carry the H-force.
     """
     S = np.array([[A[r, 6], A[r, 7], B[r, 0], B[r, 1]] for r in (11, 12, 14, 15)])
@@ -152,12 +153,15 @@ def feedforward_constants(airframe: Airframe, A: np.ndarray,
     c[_KF], c[_KT] = airframe.rotor.kf, airframe.rotor.kt
     c[_W0] = math.sqrt(c[_MASS] * c[_G] / (2 * c[_KF]))
     c[_J_YAW] = 2 * c[_KT] * c[_W0] / B[13, 2]
-    aero, geo, h = airframe.aero, airframe.geometry, airframe.hub_height
-    c[_DRAG:_DRAG + 3] = 0.5 * airframe.environment.air_density * np.asarray(aero.body_cd_area)
-    c[_K_D], c[_K_Z] = aero.rotor_drag, aero.induced_k_z
-    c[_AERO] = float(bool(np.any(c[_DRAG:_DRAG + 3]) or c[_K_D] or c[_K_Z]))
+    coef = aero_coefficients(airframe)
+    c[_DRAG:_DRAG + 3] = coef[DRAG:DRAG + 3]
+    c[_K_D], c[_K_Z] = coef[K_D], coef[K_Z]
+    c[_AERO] = float(has_aero(coef))
+    # the generalized force of a body-axis force (x, y) at the hub, hinges centred: coax_model.aero's
+    # Jacobian there (J' F of ``_hub``; written out, d2 + h is 1 ulp from its lz - d3)
+    geo, h = airframe.geometry, airframe.hub_height
     lever = geo.d3 + geo.d2 + h  # the hub above the body CoM, m
-    J_t = np.zeros((8, 2))  # generalized force of a body-axis force (x, y) at the hub
+    J_t = np.zeros((8, 2))
     J_t[0, 0], J_t[1, 1] = 1.0, 1.0
     J_t[3, 1], J_t[4, 0] = -lever, lever
     J_t[6, 0], J_t[7, 1] = geo.d2 + h, -h
